@@ -1,0 +1,75 @@
+"""Search parameters (the paper's Table 1) and strategy parameters.
+
+These are what the autonomy knows about the search; the scenario loader fills them from
+TOML using the metadata of each field (unit, bounds, description).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+def spec(doc: str, unit: str = "", **bounds: float) -> dict:
+    """Field metadata: a description, a unit and optional ``min``/``max``/``gt`` bounds."""
+    return {"doc": doc, "unit": unit, **bounds}
+
+
+def _check_range(name: str, pair: tuple[float, float]) -> None:
+    if not pair[0] < pair[1]:
+        raise ValueError(f"{name} must be [low, high] with low < high, got {list(pair)}")
+
+
+@dataclass(frozen=True)
+class SearchParams:
+    """Inference and decision parameters, and the prior over theta = [x_s, y_s, Q, D_y, D_z]."""
+
+    prior_x_m: tuple[float, float] = field(metadata=spec("uniform prior on x_s: U(x', x'+150)", "m"))
+    prior_y_m: tuple[float, float] = field(metadata=spec("uniform prior on y_s: U(y', y'+30)", "m"))
+    n_particles: int = field(default=5000, metadata=spec("particles N", "", min=10))
+    resample_ess_fraction: float = field(
+        default=0.5, metadata=spec("resample when ESS < this fraction of N", "", gt=0, max=1)
+    )
+    sigma_m_gpm3: float = field(default=10.0, metadata=spec("likelihood spread sigma_m", "g/m^3", gt=0))
+    tau_d_gpm3: float = field(default=1.0, metadata=spec("detection threshold tau_d", "g/m^3", gt=0))
+    theta1_m: float = field(default=5.0, metadata=spec("uncertainty threshold theta_1 for declaration", "m", gt=0))
+    theta2_m: float = field(default=2.0, metadata=spec("proximity threshold theta_2 to the estimate", "m", gt=0))
+    prior_q_gps: tuple[float, float] = field(default=(0.01, 1000.0), metadata=spec("uniform prior on Q", "g/s"))
+    prior_dy_m2ps: tuple[float, float] = field(default=(0.001, 0.2), metadata=spec("uniform prior on D_y", "m^2/s"))
+    prior_dz_m2ps: tuple[float, float] = field(default=(0.001, 0.2), metadata=spec("uniform prior on D_z", "m^2/s"))
+    flow_speed_mps: float = field(default=1.0, metadata=spec("measured flow speed u_s", "m/s", gt=0))
+    flow_direction_rad: float = field(
+        default=math.pi, metadata=spec("measured flow direction u_d (towards, ENU)", "rad",
+                                       min=-2 * math.pi, max=2 * math.pi)
+    )
+    agent_speed_mps: float = field(default=0.5, metadata=spec("speed between goals", "m/s", gt=0))
+
+    def __post_init__(self) -> None:
+        for name in ("prior_x_m", "prior_y_m", "prior_q_gps", "prior_dy_m2ps", "prior_dz_m2ps"):
+            _check_range(name, getattr(self, name))
+        if self.prior_q_gps[0] <= 0 or self.prior_dy_m2ps[0] <= 0 or self.prior_dz_m2ps[0] <= 0:
+            raise ValueError("prior_q_gps, prior_dy_m2ps and prior_dz_m2ps must be positive")
+
+
+@dataclass(frozen=True)
+class StrategyParams:
+    """Behaviour parameters. Hybrid and Fast-Cognitive derive theirs from the belief; the
+    fixed ones here are the plume-search zig-zag, the crossflow deviation, the declaration
+    ellipse scale and the Silkworm-Moth and Infotaxis baselines' settings."""
+
+    zigzag_angle_deg: float = field(
+        default=60.0, metadata=spec("plume search: leg angle from upflow", "deg", gt=0, max=90)
+    )
+    zigzag_leg_m: float = field(default=20.0, metadata=spec("plume search: leg length", "m", gt=0))
+    crossflow_angle_deg: float = field(
+        default=80.0, metadata=spec("deviation gamma of the crossflow vector from the source direction", "deg",
+                                    gt=0, max=180)
+    )
+    ellipse_scale: float = field(
+        default=2.0, metadata=spec("declaration ellipse radii per standard deviation of x_s, y_s", "", gt=0)
+    )
+    surge_length_m: float = field(default=5.0, metadata=spec("Silkworm-Moth surge length l_s", "m", gt=0))
+    cast_angle_deg: float = field(default=90.0, metadata=spec("Silkworm-Moth cast angle alpha_c", "deg", gt=0, max=180))
+    cast_length_m: float = field(default=8.0, metadata=spec("Silkworm-Moth cast length l_c", "m", gt=0))
+    spiral_step_m: float = field(default=2.0, metadata=spec("Silkworm-Moth spiral growth per leg pair", "m", gt=0))
+    infotaxis_step_m: float = field(default=5.0, metadata=spec("Infotaxis candidate move length", "m", gt=0))

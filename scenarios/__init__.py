@@ -1,0 +1,1 @@
+"""The experiment layer and composition root: scenario catalog, episodes, campaigns, reports, CLI."""

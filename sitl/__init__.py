@@ -1,0 +1,1 @@
+"""The simulated boat: world stepping, PX4-like autopilot, conductivity emulator, MAVLink."""

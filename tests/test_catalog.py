@@ -1,0 +1,134 @@
+"""The scenario catalog: built-ins load, every kind of bad input names file and key."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from scenarios import catalog
+from scenarios.catalog import ScenarioError
+
+S1_TEXT = (catalog.BUILTIN_DIR / "s1.toml").read_text()
+
+
+def test_builtin_catalog_has_the_paper_scenarios():
+    ids = {s.id for s in catalog.list_scenarios()}
+    assert {"s1-v1", "s2-v1", "s3-v1", "mondego-v1"} <= ids
+
+
+def test_table1_values_reach_the_search_parameters():
+    s = catalog.load_scenario("s3")
+    p = s.search
+    assert (p.n_particles, p.resample_ess_fraction, p.sigma_m_gpm3, p.tau_d_gpm3) == (5000, 0.5, 10.0, 1.0)
+    assert (p.theta1_m, p.theta2_m) == (5.0, 2.0)
+    assert p.prior_x_m[1] - p.prior_x_m[0] == 150.0
+    assert p.prior_y_m[1] - p.prior_y_m[0] == 30.0
+    assert p.prior_q_gps == (0.01, 1000.0)
+    assert p.prior_dy_m2ps == p.prior_dz_m2ps == (0.001, 0.2)
+    assert p.flow_speed_mps == 1.0 and p.flow_direction_rad == pytest.approx(math.pi)
+    assert s.success_radius_m == 5.0
+    assert s.sensor.depth_m == 0.5 and s.sensor.rate_hz == 2.0
+
+
+def test_mondego_describes_the_field_site():
+    s = catalog.load_scenario("mondego-v1")
+    d = s.domain
+    assert (d.x_max_m - d.x_min_m, d.y_max_m - d.y_min_m, d.depth_m) == (100.0, 60.0, 2.0)
+    assert (s.flow.speed_min_mps, s.flow.speed_max_mps) == (1.0, 2.0)
+    assert s.sensor.baseline_uScm == 45.0
+    assert s.source.exclusion_radius_m == 2.0
+    assert 35.0 <= s.source.x_m - s.start.x_m <= 45.0
+
+
+def test_scenarios_are_frozen():
+    s = catalog.load_scenario("s1")
+    with pytest.raises(AttributeError):
+        s.flow.speed_mps = 2.0  # type: ignore[misc]
+
+
+def _bad(tmp_path: Path, text: str, name: str = "s1") -> str:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as info:
+        catalog.load_scenario_file(path)
+    message = str(info.value)
+    assert message.startswith(str(path)), message
+    return message
+
+
+def test_typo_key_is_refused_naming_file_and_key(tmp_path):
+    msg = _bad(tmp_path, S1_TEXT.replace("speed_mps = 1.0", "sped_mps = 1.0", 1))
+    assert "flow.sped_mps: unknown key" in msg
+
+
+def test_missing_key(tmp_path):
+    msg = _bad(tmp_path, S1_TEXT.replace("release_rate_gps = 20.0\n", ""))
+    assert "source.release_rate_gps: missing key" in msg
+
+
+def test_missing_section(tmp_path):
+    text = S1_TEXT.replace("[caps]\ntime_s = 3600.0\ndistance_m = 2000.0\n", "")
+    assert "caps: missing key" in _bad(tmp_path, text)
+
+
+def test_wrong_type(tmp_path):
+    msg = _bad(tmp_path, S1_TEXT.replace("depth_m = 3.0", 'depth_m = "deep"'))
+    assert "domain.depth_m: expected a number" in msg
+
+
+def test_integer_field_refuses_a_float(tmp_path):
+    msg = _bad(tmp_path, S1_TEXT.replace("version = 1", "version = 1.5"))
+    assert "version: expected an integer" in msg
+
+
+def test_out_of_range(tmp_path):
+    msg = _bad(tmp_path, S1_TEXT.replace("release_rate_gps = 20.0", "release_rate_gps = -1.0"))
+    assert "source.release_rate_gps: expected > 0 g/s" in msg
+
+
+def test_bad_pair(tmp_path):
+    msg = _bad(tmp_path, S1_TEXT.replace("prior_x_m = [50.0, 200.0]", "prior_x_m = [50.0]"))
+    assert "search.prior_x_m: expected a [low, high] pair" in msg
+    msg = _bad(tmp_path, S1_TEXT.replace("prior_x_m = [50.0, 200.0]", "prior_x_m = [200.0, 50.0]"))
+    assert "prior_x_m must be [low, high]" in msg
+
+
+def test_cross_field_check(tmp_path):
+    msg = _bad(tmp_path, S1_TEXT.replace("x_m = 140.0", "x_m = 400.0"))
+    assert "source.x_m/source.y_m must lie inside the domain" in msg
+
+
+def test_not_toml(tmp_path):
+    assert "not valid TOML" in _bad(tmp_path, "this is = = not toml")
+
+
+def test_name_must_match_file(tmp_path):
+    assert "name: expected 'other'" in _bad(tmp_path, S1_TEXT, name="other")
+
+
+def test_user_folder_adds_and_shadows(tmp_path):
+    (tmp_path / "lake.toml").write_text(S1_TEXT.replace('name = "s1"', 'name = "lake"'))
+    (tmp_path / "s1.toml").write_text(S1_TEXT.replace("version = 1", "version = 2"))
+    ids = {s.id for s in catalog.list_scenarios([tmp_path])}
+    assert {"lake-v1", "s1-v2", "s2-v1"} <= ids
+    assert catalog.load_scenario("s1", [tmp_path]).version == 2
+    with pytest.raises(ScenarioError, match="catalog holds 's1-v2'"):
+        catalog.load_scenario("s1-v1", [tmp_path])
+
+
+def test_unknown_scenario_lists_known():
+    with pytest.raises(ScenarioError, match="unknown scenario 'nope'; known: .*mondego"):
+        catalog.load_scenario("nope")
+
+
+def test_missing_folder(tmp_path):
+    with pytest.raises(ScenarioError, match="scenario folder does not exist"):
+        catalog.list_scenarios([tmp_path / "absent"])
+
+
+def test_env_var_folder(tmp_path, monkeypatch):
+    (tmp_path / "lake.toml").write_text(S1_TEXT.replace('name = "s1"', 'name = "lake"'))
+    monkeypatch.setenv(catalog.SCENARIO_PATH_ENV, str(tmp_path))
+    assert catalog.load_scenario("lake").id == "lake-v1"
