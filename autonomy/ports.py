@@ -1,0 +1,59 @@
+"""The two ports through which the autonomy meets the world.
+
+Implementations: MAVSDK + pyserial (the SITL and the real boat) and in-process adapters
+(fast campaigns). Positions are local ENU metres with the origin at home; time is the
+mission clock in seconds, taken from the vehicle (simulated or the autopilot's own), never
+from the wall clock.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One conductivity-probe reading, already converted to tracer concentration."""
+
+    time_s: float
+    concentration_gpm3: float
+
+
+@runtime_checkable
+class Vehicle(Protocol):
+    """Where the boat is and where it should go. ``goto`` never blocks."""
+
+    @property
+    def time_s(self) -> float:
+        """The mission clock."""
+        ...
+
+    def position_m(self) -> tuple[float, float]:
+        """Current (x east, y north) in metres from home."""
+        ...
+
+    def heading_rad(self) -> float:
+        """Current heading, ENU (0: facing east, counter-clockwise positive)."""
+        ...
+
+    def goto(self, x_m: float, y_m: float) -> None:
+        """Start moving to (x_m, y_m) at the search speed; replaces any earlier goal."""
+        ...
+
+    def goal_reached(self) -> bool:
+        """True once the current goal is reached (or there is none)."""
+        ...
+
+    def hold(self) -> None:
+        """Stop and keep station."""
+        ...
+
+
+@runtime_checkable
+class ConductivitySensor(Protocol):
+    """The probe, as concentration above the clean-water baseline."""
+
+    def latest(self) -> Sample | None:
+        """The newest sample, or None before the first one."""
+        ...
