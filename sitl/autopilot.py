@@ -36,10 +36,15 @@ def still_water(t_s: float, x_m: float, y_m: float) -> tuple[float, float]:
 class Autopilot(AutopilotCore):
     """PX4-like arming, modes, mission, reposition, offboard, geofence and failsafe on the ASV."""
 
-    def __init__(self, params: AutopilotParams = AutopilotParams(), hull: HullParams = HullParams(),
-                 thruster: ThrusterParams = ThrusterParams(), battery: BatteryParams = BatteryParams(),
+    def __init__(self, params: AutopilotParams | None = None, hull: HullParams | None = None,
+                 thruster: ThrusterParams | None = None, battery: BatteryParams | None = None,
                  start: tuple[float, float, float] = (0.0, 0.0, 0.0), current_fn: CurrentFn = still_water,
                  physics_rate_hz: float = 100.0, guidance_rate_hz: float = 20.0):
+        """Defaults (None): AutopilotParams(), HullParams(), ThrusterParams(), BatteryParams()."""
+        params = AutopilotParams() if params is None else params
+        hull = HullParams() if hull is None else hull
+        thruster = ThrusterParams() if thruster is None else thruster
+        battery = BatteryParams() if battery is None else battery
         super().__init__(params, start, physics_rate_hz, guidance_rate_hz)
         if not callable(current_fn):
             raise TypeError("current_fn must be callable as current_fn(t_s, x_m, y_m) -> (u_mps, v_mps)")

@@ -220,7 +220,8 @@ class AutopilotParams:
             if f.name in _INTEGER_FIELDS and value != int(value):
                 raise ValueError(f"{name}: expected an integer, got {value!r}")
             m = f.metadata
-            if ("min" in m and value < m["min"]) or ("max" in m and value > m["max"]) or ("gt" in m and value <= m["gt"]):
+            low = ("min" in m and value < m["min"]) or ("gt" in m and value <= m["gt"])
+            if low or ("max" in m and value > m["max"]):
                 bounds = ", ".join(f"{k} {m[k]}" for k in ("min", "max", "gt") if k in m)
                 raise ValueError(f"{name}: {value!r} is out of range ({bounds})")
         if self.cruise_speed_mps > self.max_speed_mps:

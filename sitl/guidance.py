@@ -30,8 +30,7 @@ import math
 
 from numba import njit
 
-from vehicle_model.boat import PSI, U, V, VOLTS, X, Y, R
-from vehicle_model.boat import plant_kernel
+from vehicle_model.boat import PSI, VOLTS, R, U, V, X, Y, plant_kernel
 
 # Navigation target (nav array).
 NAV_KIND, NAV_AX, NAV_AY, NAV_BX, NAV_BY, NAV_SPEED = range(6)

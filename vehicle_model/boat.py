@@ -73,11 +73,15 @@ def initial_state(battery: BatteryParams, x_m: float = 0.0, y_m: float = 0.0, he
 class Boat:
     """The plant on its own, driven by normalised thruster commands (no autopilot)."""
 
-    def __init__(self, hull: HullParams = HullParams(), thruster: ThrusterParams = ThrusterParams(),
-                 battery: BatteryParams = BatteryParams(), x_m: float = 0.0, y_m: float = 0.0,
+    def __init__(self, hull: HullParams | None = None, thruster: ThrusterParams | None = None,
+                 battery: BatteryParams | None = None, x_m: float = 0.0, y_m: float = 0.0,
                  heading_rad: float = 0.0, dt_s: float = 0.01):
+        """Defaults (None): HullParams(), ThrusterParams(), BatteryParams()."""
         if not dt_s > 0:
             raise ValueError(f"dt_s must be positive, got {dt_s}")
+        hull = HullParams() if hull is None else hull
+        thruster = ThrusterParams() if thruster is None else thruster
+        battery = BatteryParams() if battery is None else battery
         self.hull, self.thruster, self.battery, self.dt_s = hull, thruster, battery, dt_s
         self.state = initial_state(battery, x_m, y_m, heading_rad)
         self.time_s = 0.0
