@@ -27,7 +27,7 @@ class SimClock:
         self._speed = _positive("speed", speed)
         self.ticks = 0
         self._remainder = 0.0
-        self._anchor: tuple[float, int] | None = None  # (wall_s, ticks) where pacing started
+        self._anchor: tuple[float, float] | None = None  # (wall_s, ticks) where pacing started
 
     @property
     def tick_s(self) -> float:
@@ -53,13 +53,17 @@ class SimClock:
 
     def start(self, wall_s: float) -> None:
         """Anchor pacing: from now on sim time should advance ``speed`` times as fast as ``wall_s``."""
-        self._anchor = (float(wall_s), self.ticks)
+        self._anchor = (float(wall_s), float(self.ticks))
 
     def set_speed(self, speed: float, wall_s: float) -> None:
-        """Change the speed factor without a jump in sim time (re-anchors at ``wall_s``)."""
-        self._speed = _positive("speed", speed)
+        """Change the speed factor from ``wall_s`` on; the sim time due until then is kept."""
         if self._anchor is not None:
-            self.start(wall_s)
+            self._anchor = (float(wall_s), self._paced_ticks(wall_s))
+        self._speed = _positive("speed", speed)
+
+    def _paced_ticks(self, wall_s: float) -> float:
+        wall0, ticks0 = self._anchor
+        return ticks0 + (wall_s - wall0) * self._speed * self.rate_hz
 
     def due_ticks(self, wall_s: float, max_ticks: int | None = None) -> int:
         """Ticks to step now so that sim time keeps pace with the wall clock; counts them.
@@ -69,11 +73,9 @@ class SimClock:
         """
         if self._anchor is None:
             raise RuntimeError("SimClock.due_ticks: call start(wall_s) first")
-        wall0, ticks0 = self._anchor
-        target = ticks0 + math.floor((wall_s - wall0) * self._speed * self.rate_hz + _EPS_TICKS)
-        n = max(0, target - self.ticks)
+        n = max(0, math.floor(self._paced_ticks(wall_s) + _EPS_TICKS) - self.ticks)
         if max_ticks is not None and n > max_ticks:
             n = max_ticks
-            self._anchor = (float(wall_s), self.ticks + n)
+            self._anchor = (float(wall_s), float(self.ticks + n))
         self.ticks += n
         return n

@@ -583,8 +583,8 @@ class AutopilotCore:
         start = None
         if not from_here and self._mission_current > 0:
             prev = self._mission[self._mission_current - 1]
-            start = (prev.x_m, prev.y_m)
-        self._go_to((item.x_m, item.y_m), start)
+            start = (float(prev.x_m), float(prev.y_m))
+        self._go_to((float(item.x_m), float(item.y_m)), start)
 
     def _within(self, goal: tuple[float, float], radius_m: float) -> bool:
         x, y, _ = self._pose()
