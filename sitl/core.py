@@ -186,11 +186,11 @@ class AutopilotParams:
                                   min=0, max=2)
     )
     gf_margin_m: float = field(
-        default=1.0, metadata=pspec("ASV_GF_MARGIN", "clearance kept from exclusion circles (hull radius 0.5 m "
-                                    "plus 0.5 m)", "m", min=0)
+        default=0.5, metadata=pspec("ASV_GF_MARGIN", "circles are grown by this for prediction (the hull's "
+                                    "radius; keep it below the autonomy's routing margin, 1 m)", "m", min=0)
     )
     gf_predict_s: float = field(
-        default=2.0, metadata=pspec("ASV_GF_PRED_T", "fence look-ahead time at the present speed", "s", min=0)
+        default=3.0, metadata=pspec("ASV_GF_PRED_T", "fence look-ahead time at the present speed", "s", min=0)
     )
     battery_capacity_mah: float = field(
         default=18000.0, metadata=pspec("BAT_CAPACITY", "pack capacity for the remaining estimate", "mAh", gt=0)
