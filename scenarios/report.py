@@ -1,0 +1,189 @@
+"""The paper's tables and figures from campaign records (Markdown + PNG).
+
+Table 2 of the paper gives, per strategy, the success rate as mean +- std over the scenarios'
+success rates, and total search time, travelled distance and distance ratio as mean +- std
+over episodes. The distance ratio (travelled distance / straight-line distance from the
+first detection to the source) exists only for episodes with a detection; the others are left
+out of that column and counted.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from scenarios.records import RECORDS_FILE, Record, load_records
+
+METRICS: tuple[tuple[str, str], ...] = (
+    ("search_time_s", "Total Search Time (s)"),
+    ("travelled_distance_m", "Traveled Distance (m)"),
+    ("distance_ratio", "Distance Ratio"),
+)
+STRATEGY_LETTERS = {"fast_cognitive": "F", "hybrid": "H", "silkworm": "S", "infotaxis": "I"}
+
+
+@dataclass(frozen=True)
+class Stat:
+    mean: float
+    std: float
+    n: int
+
+    def __str__(self) -> str:
+        return "n/a" if self.n == 0 else f"{self.mean:.2f} ± {self.std:.2f}"
+
+
+def stat(values: Sequence[float | None]) -> Stat:
+    """Mean and sample std (ddof=1, 0 for one value) of the finite values."""
+    finite = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if finite.size == 0:
+        return Stat(math.nan, math.nan, 0)
+    std = float(finite.std(ddof=1)) if finite.size > 1 else 0.0
+    return Stat(float(finite.mean()), std, int(finite.size))
+
+
+def _group(records: Sequence[Record], *keys: str) -> dict[tuple, list[Record]]:
+    groups: dict[tuple, list[Record]] = defaultdict(list)
+    for r in records:
+        groups[tuple(r[k] for k in keys)].append(r)
+    return dict(sorted(groups.items()))
+
+
+def success_rate(records: Sequence[Record]) -> float:
+    return 100.0 * sum(bool(r["success"]) for r in records) / len(records)
+
+
+def table2(records: Sequence[Record]) -> dict[str, dict[str, Stat]]:
+    """Per strategy: the paper's Table 2 rows."""
+    out: dict[str, dict[str, Stat]] = {}
+    for (strategy,), rs in _group(records, "strategy").items():
+        per_scenario = [success_rate(g) for g in _group(rs, "scenario_id").values()]
+        row = {"Success Rate (%)": stat(per_scenario)}
+        for key, label in METRICS:
+            row[label] = stat([r.get(key) for r in rs])
+        out[strategy] = row
+    return out
+
+
+def per_scenario_table(records: Sequence[Record]) -> dict[tuple[str, str], dict[str, object]]:
+    """Per (scenario, strategy): success rate and mean +- std of each metric."""
+    out = {}
+    for (scenario, strategy), rs in _group(records, "scenario_id", "strategy").items():
+        row: dict[str, object] = {"runs": len(rs), "Success Rate (%)": f"{success_rate(rs):.1f}"}
+        for key, label in METRICS:
+            row[label] = stat([r.get(key) for r in rs])
+        out[(scenario, strategy)] = row
+    return out
+
+
+def _markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def render_markdown(records: Sequence[Record], images: Sequence[str] = ()) -> str:
+    t2 = table2(records)
+    strategies = list(t2)
+    labels = list(next(iter(t2.values())))
+    parts = ["# Campaign report", "",
+             f"{len(records)} episodes; revision(s): {', '.join(sorted({str(r.get('revision')) for r in records}))}.",
+             "", "## Summary (the paper's Table 2: mean ± std)", "",
+             _markdown_table(["Metric", *[STRATEGY_LETTERS.get(s, s) for s in strategies]],
+                             [[label, *[t2[s][label] for s in strategies]] for label in labels]),
+             "", "Success rate: mean ± std over scenarios; the other rows over episodes "
+             "(distance ratio over episodes with a detection).", "", "## Per scenario", ""]
+    per = per_scenario_table(records)
+    header = ["Scenario", "Strategy", "Runs", "Success Rate (%)", *[label for _, label in METRICS]]
+    parts.append(_markdown_table(header, [[sc, st, *row.values()] for (sc, st), row in per.items()]))
+    parts.append("")
+    for image in images:
+        parts += [f"![{Path(image).stem}]({Path(image).name})", ""]
+    return "\n".join(parts)
+
+
+def plot_figures(records: Sequence[Record], out_dir: Path) -> list[Path]:
+    """Success bars, box plots of time/distance/ratio, and representative trajectories."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = _group(records, "scenario_id", "strategy")
+    scenarios = sorted({k[0] for k in groups})
+    strategies = sorted({k[1] for k in groups})
+    width = 0.8 / len(strategies)
+    paths = []
+
+    fig, axes = plt.subplots(1, 4, figsize=(18, 4))
+    x = np.arange(len(scenarios))
+    for i, st in enumerate(strategies):
+        rates = [success_rate(groups[(sc, st)]) if (sc, st) in groups else 0 for sc in scenarios]
+        axes[0].bar(x + i * width, rates, width, label=st)
+    axes[0].set(xticks=x + width * (len(strategies) - 1) / 2, xticklabels=scenarios, ylabel="success (%)",
+                ylim=(0, 105), title="(a) success rate")
+    axes[0].legend(fontsize=8)
+    for ax, (key, label), tag in zip(axes[1:], METRICS, "bcd", strict=True):
+        data, ticks = [], []
+        for sc in scenarios:
+            for st in strategies:
+                values = [r.get(key) for r in groups.get((sc, st), [])]
+                data.append([v for v in values if v is not None and math.isfinite(v)] or [math.nan])
+                ticks.append(f"{sc}\n{STRATEGY_LETTERS.get(st, st)}")
+        ax.boxplot(data, tick_labels=ticks)
+        ax.set(title=f"({tag}) {label}")
+        ax.tick_params(axis="x", labelsize=7)
+    fig.tight_layout()
+    paths.append(out_dir / "statistics.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(len(strategies), len(scenarios), figsize=(5 * len(scenarios), 3.4 * len(strategies)),
+                             squeeze=False)
+    for i, st in enumerate(strategies):
+        for j, sc in enumerate(scenarios):
+            ax = axes[i][j]
+            rep = representative(groups.get((sc, st), []))
+            ax.set(title=f"{sc} {STRATEGY_LETTERS.get(st, st)}", aspect="equal")
+            if rep is None:
+                continue
+            traj = np.asarray(rep.get("trajectory") or [[0, *rep["start_xy"]]], dtype=float)
+            ax.plot(traj[:, 1], traj[:, 2], lw=1)
+            ax.plot(*rep["start_xy"], "go", label="start")
+            ax.plot(*rep["source_xy"], "r*", ms=12, label="source")
+            if rep.get("estimate_xy"):
+                ax.plot(*rep["estimate_xy"], "kx", label="estimate")
+            ax.set_xlabel(f"run {rep['run_index']}: {rep['travelled_distance_m']:.0f} m, "
+                          f"{'success' if rep['success'] else 'failure'}", fontsize=8)
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    paths.append(out_dir / "trajectories.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths
+
+
+def representative(records: Sequence[Record]) -> Record | None:
+    """The successful run with the median travelled distance (any run if none succeeded)."""
+    pool = [r for r in records if r["success"]] or list(records)
+    if not pool:
+        return None
+    pool = sorted(pool, key=lambda r: (r["travelled_distance_m"], r["run_index"]))
+    return pool[(len(pool) - 1) // 2]
+
+
+def write_report(results_dir: str | os.PathLike, *, plots: bool = True) -> Path:
+    """Write ``report.md`` (and PNGs) into the results folder; return the Markdown path."""
+    folder = Path(results_dir)
+    records = load_records(folder / RECORDS_FILE)
+    if not records:
+        raise ValueError(f"{folder / RECORDS_FILE}: no records to report on")
+    images = plot_figures(records, folder) if plots else []
+    path = folder / "report.md"
+    path.write_text(render_markdown(records, [str(p) for p in images]))
+    return path
