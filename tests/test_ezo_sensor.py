@@ -1,0 +1,117 @@
+"""The EZO-EC serial port client against a scripted device on a pty and on TCP."""
+
+from __future__ import annotations
+
+import os
+import socket
+import threading
+import tty
+
+import pytest
+
+from autonomy.ezo_sensor import EzoConductivitySensor
+from autonomy.ports import ConductivitySensor
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def _wait(predicate, timeout_s=5.0):
+    event = threading.Event()
+    for _ in range(int(timeout_s / 0.02)):
+        if predicate():
+            return True
+        event.wait(0.02)
+    return predicate()
+
+
+@pytest.fixture
+def pty_device():
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    path = os.ttyname(slave)
+    yield master, path
+    os.close(master)
+    os.close(slave)
+
+
+def test_readings_become_concentration_above_baseline(pty_device):
+    master, path = pty_device
+    clock = Clock()
+    sensor = EzoConductivitySensor(path, clock=clock, baseline_uScm=45.0, uScm_per_gpm3=2.0, configure=False)
+    assert isinstance(sensor, ConductivitySensor)
+    with sensor:
+        assert sensor.latest() is None
+        os.write(master, b"65.00\r")
+        assert _wait(lambda: sensor.latest() is not None)
+        assert sensor.latest().concentration_gpm3 == pytest.approx(10.0)
+        assert sensor.latest().time_s == 100.0
+        clock.t = 100.5
+        os.write(master, b"44.10,24,0.02,1.000\r")  # below baseline, all outputs on
+        assert _wait(lambda: sensor.stats.readings == 2)
+        assert sensor.latest().concentration_gpm3 == 0.0 and sensor.latest().time_s == 100.5
+        assert sensor.latest_raw_uScm == pytest.approx(44.10)
+
+
+def test_garbage_errors_and_replies_are_dropped_and_counted(pty_device):
+    master, path = pty_device
+    with EzoConductivitySensor(path, clock=Clock(), baseline_uScm=45.0, uScm_per_gpm3=2.0, configure=False) as s:
+        os.write(master, b"\xff\xfe\x00junk\r*ER\r*OK\r?i,EC,2.16\rnan\r-5\r" + b"x" * 300 + b"12.5\r50.0\r")
+        assert _wait(lambda: s.stats.readings == 1)
+        assert s.latest().concentration_gpm3 == pytest.approx(2.5)
+        assert s.stats.errors == 1 and s.stats.replies == 3
+        assert s.stats.bad_lines == 4  # junk, nan, -5, and the 300-byte run (with the line it ran into)
+
+
+def test_turns_continuous_mode_on_when_it_is_off(pty_device):
+    master, path = pty_device
+    with EzoConductivitySensor(path, clock=Clock(), baseline_uScm=45.0, uScm_per_gpm3=2.0):
+        assert _wait(lambda: b"C,?\r" in os.read(master, 64))
+        os.write(master, b"?C,0\r*OK\r")
+        got = b""
+
+        def sent_c1():
+            nonlocal got
+            got += os.read(master, 64)
+            return b"C,1\r" in got
+
+        assert _wait(sent_c1)
+
+
+def test_silent_sensor_is_detected(pty_device):
+    master, path = pty_device
+    clock = Clock()
+    with EzoConductivitySensor(path, clock=clock, baseline_uScm=45.0, uScm_per_gpm3=2.0, silent_after_s=3.0,
+                               configure=False) as s:
+        assert not s.is_silent()
+        clock.t += 3.5
+        assert s.is_silent()
+        os.write(master, b"46.0\r")
+        assert _wait(lambda: s.stats.readings == 1)
+        assert not s.is_silent()
+
+
+def test_socket_url():
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(1)
+    port = server.getsockname()[1]
+    with EzoConductivitySensor(f"socket://127.0.0.1:{port}", clock=Clock(), baseline_uScm=0.0,
+                               uScm_per_gpm3=2.0, configure=False) as s:
+        conn, _ = server.accept()
+        conn.settimeout(5)
+        conn.sendall(b"12.0\r")
+        assert _wait(lambda: s.latest() is not None)
+        assert s.latest().concentration_gpm3 == pytest.approx(6.0)
+        conn.close()
+    server.close()
+
+
+def test_bad_url_names_it():
+    with pytest.raises(ConnectionError, match="/dev/does-not-exist"):
+        EzoConductivitySensor("/dev/does-not-exist", clock=Clock(), baseline_uScm=0.0, uScm_per_gpm3=1.0).start()
