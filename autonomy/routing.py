@@ -1,0 +1,53 @@
+"""A Vehicle that keeps out of an exclusion zone by routing each goal around it.
+
+Wraps any :class:`autonomy.ports.Vehicle`: ``goto`` plans a route with
+:func:`autonomy.exclusion.plan_route` and feeds its waypoints to the inner vehicle one after
+another as each is reached. A goal inside the zone ends at the zone's boundary, and arriving
+there sets :attr:`RoutedVehicle.reached_zone` (in the field trials: the source is found).
+"""
+
+from __future__ import annotations
+
+from autonomy.exclusion import ExclusionZone, Route, plan_route
+from autonomy.ports import Vehicle
+
+
+class RoutedVehicle:
+    def __init__(self, inner: Vehicle, zone: ExclusionZone | None) -> None:
+        self.inner = inner
+        self.zone = zone
+        self.route: Route | None = None
+        self._leg = 0
+        self.reached_zone = False
+
+    @property
+    def time_s(self) -> float:
+        return self.inner.time_s
+
+    def position_m(self) -> tuple[float, float]:
+        return self.inner.position_m()
+
+    def heading_rad(self) -> float:
+        return self.inner.heading_rad()
+
+    def goto(self, x_m: float, y_m: float) -> None:
+        self.route = plan_route(self.inner.position_m(), (x_m, y_m), self.zone)
+        self._leg = 0
+        self.inner.goto(*self.route.waypoints[0])
+
+    def goal_reached(self) -> bool:
+        if self.route is None:
+            return self.inner.goal_reached()
+        if not self.inner.goal_reached():
+            return False
+        if self._leg + 1 < len(self.route.waypoints):
+            self._leg += 1
+            self.inner.goto(*self.route.waypoints[self._leg])
+            return False
+        if self.route.goal_in_zone:
+            self.reached_zone = True
+        return True
+
+    def hold(self) -> None:
+        self.route = None
+        self.inner.hold()
