@@ -155,3 +155,56 @@ def test_a_head_current_stronger_than_the_boat_carries_it_downstream():
     assert s.vx_mps < 0.0 and s.x_m < 0.0 and not s.goal_reached
     assert s.thrust_left_n > 40.0 and s.thrust_right_n > 40.0  # full ahead, nose into the current
     assert abs(s.heading_rad) < 0.2
+
+
+class _InProcessVehicle:
+    """The Vehicle port over the autopilot, as the autonomy sees it (for the routing check below)."""
+
+    def __init__(self, ap: Autopilot):
+        self.ap = ap
+
+    @property
+    def time_s(self) -> float:
+        return self.ap.time_s
+
+    def position_m(self) -> tuple[float, float]:
+        s = self.ap.status()
+        return s.x_m, s.y_m
+
+    def heading_rad(self) -> float:
+        return self.ap.status().heading_rad
+
+    def goto(self, x_m: float, y_m: float) -> None:
+        assert self.ap.reposition(x_m, y_m).ok
+
+    def goal_reached(self) -> bool:
+        return self.ap.status().goal_reached
+
+    def hold(self) -> None:
+        self.ap.hold()
+
+
+@pytest.mark.parametrize("current", [(0.0, 0.0), (-1.5, 0.0), (1.5, 0.0), (0.0, 1.5)],
+                         ids=["still", "river-west", "river-east", "across"])
+@pytest.mark.parametrize(("goal", "in_zone"), [((40.0, 1.0), False), ((20.0, 0.5), True)], ids=["round", "inside"])
+def test_routes_planned_by_the_autonomy_never_trip_the_fence(current, goal, in_zone):
+    """The autonomy routes on the circle grown by 1 m; the autopilot's fence (grown by the hull's
+    0.5 m) must let those routes through, and the hull must still stay out."""
+    from autonomy.exclusion import ExclusionZone
+    from autonomy.routing import RoutedVehicle
+
+    ap = Autopilot(current_fn=uniform(current))
+    ap.upload_fence([CIRCLE])
+    ap.arm()
+    vehicle = RoutedVehicle(_InProcessVehicle(ap), ExclusionZone(CIRCLE.x_m, CIRCLE.y_m, CIRCLE.radius_m, 1.0))
+    vehicle.goto(*goal)
+    closest = math.inf
+    for _ in range(round(200 / 0.05)):
+        ap.step(0.05)
+        s = ap.status()
+        closest = min(closest, math.hypot(s.x_m - CIRCLE.x_m, s.y_m - CIRCLE.y_m))
+        if vehicle.goal_reached():
+            break
+    assert vehicle.goal_reached() and vehicle.reached_zone == in_zone
+    assert not [e for e in ap.pop_events() if e.kind == "fence_breach_predicted"]
+    assert closest > CIRCLE.radius_m + HullParams().radius_m

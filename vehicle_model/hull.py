@@ -9,8 +9,8 @@ frame:
     M nu_r_dot + C(nu_r) nu_r + D(nu_r) nu_r = tau,    M = M_RB + M_A,  C = C_RB + C_A,
 
 with diagonal M (symmetric hull, centre of gravity at the origin), linear plus quadratic damping
-D and the two thrusters at -+ ``thruster_offset_m`` to port: tau_X = T_left + T_right and
-tau_N = offset (T_right - T_left). For a current that is uniform and steady over the hull,
+D and the left thruster ``thruster_offset_m`` to port, the right one as far to starboard:
+tau_X = T_left + T_right and tau_N = offset (T_right - T_left). For a current that is uniform and steady over the hull,
 nu_c_dot = [r v_c, -r u_c, 0] (the body frame turns under it), so nu_dot = nu_r_dot + nu_c_dot;
 with this parametrisation of C_RB that is exactly Fossen's equation of motion in a current.
 Written out, with m11 = m - X_udot, m22 = m - Y_vdot, m33 = I_z - N_rdot:
