@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from autonomy.config import SearchParams, StrategyParams
+from sitl.probe import SensorSpec
 from vehicle_model.environment import Domain, FlowParams, PlumeParams, Source, spec
 
 BUILTIN_DIR = Path(__file__).with_name("catalog")
@@ -38,21 +39,6 @@ class Origin:
     lat_deg: float = field(metadata=spec("latitude of the local origin", "deg", min=-90, max=90))
     lon_deg: float = field(metadata=spec("longitude of the local origin", "deg", min=-180, max=180))
     alt_m: float = field(default=0.0, metadata=spec("altitude of the water surface (AMSL)", "m"))
-
-
-@dataclass(frozen=True)
-class SensorSpec:
-    """The conductivity probe and how tracer concentration shows in its readings."""
-
-    depth_m: float = field(metadata=spec("probe depth below the surface", "m", min=0))
-    rate_hz: float = field(metadata=spec("sample rate", "Hz", gt=0, max=100))
-    baseline_uScm: float = field(metadata=spec("conductivity of clean water", "uS/cm", min=0))
-    uScm_per_gpm3: float = field(
-        default=2.0, metadata=spec("conductivity rise per g/m^3 of salt", "uS/cm per g/m^3", gt=0)
-    )
-    noise_std_uScm: float = field(default=0.1, metadata=spec("reading noise (1 sigma)", "uS/cm", min=0))
-    response_time_s: float = field(default=0.5, metadata=spec("first-order response time of the probe", "s", min=0))
-    resolution_uScm: float = field(default=0.01, metadata=spec("reading quantisation step", "uS/cm", min=0))
 
 
 @dataclass(frozen=True)
