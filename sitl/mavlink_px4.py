@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as ml
 
-from sitl.autopilot import Ack, Autopilot, Event, Mode, Status
+from sitl.autopilot import Ack, Autopilot, Event, FenceCircle, Mode, Status
 from sitl.geo import LocalFrame, compass_cdeg, enu_yaw_to_ned, ned_to_enu
 from sitl.links import TcpLink, TlogWriter, UdpLink
 from sitl.mission_protocol import MAX_ITEMS, MissionError, RawItem, Upload, to_fence, to_mission
@@ -839,6 +839,17 @@ class Px4Frontend:
         self._stored[mission_type] = items
         self._last_mission_current = None
         return ml.MAV_MISSION_ACCEPTED
+
+    def preload_fence(self, circles: list[FenceCircle]) -> None:
+        """A fence that is on the vehicle from the start (downloadable like an uploaded one)."""
+        items = []
+        for seq, c in enumerate(circles):
+            lat, lon, _ = self.frame.to_e7(c.x_m, c.y_m)
+            items.append(RawItem(seq, ml.MAV_FRAME_GLOBAL_INT, ml.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 0, 1,
+                                 c.radius_m, 0.0, 0.0, 0.0, lat, lon, 0.0, ml.MAV_MISSION_TYPE_FENCE))
+        code = self._commit(ml.MAV_MISSION_TYPE_FENCE, items)
+        if code != ml.MAV_MISSION_ACCEPTED:
+            raise ValueError(f"the autopilot refused the preloaded fence (MAV_MISSION_RESULT {code})")
 
     def _clear(self, mission_type: int) -> Ack:
         if mission_type == ml.MAV_MISSION_TYPE_MISSION:

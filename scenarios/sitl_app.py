@@ -1,0 +1,144 @@
+"""``osl sitl``: build the simulated boat from a scenario and serve it (the composition root).
+
+The world is the scenario's plume (spun up for ``plume.warmup_s``) and river current, the
+boat at the scenario's start pose with the autopilot core, and the conductivity probe;
+MAVLink goes out on the API link (``--mavlink``, MAVSDK) and the ground-station link
+(``--gcs``), the EZO-EC stream on a pty or TCP port (``--sensor-out``). The scenario's
+exclusion circle around the source is preloaded as the autopilot's geofence (as if the
+operator had uploaded it on site) unless ``--no-scenario-fence``.
+
+On start it prints one line, ``osl sitl ready {json}``, with the addresses it serves (the
+pty path, the TCP port actually bound); on SIGINT/SIGTERM it stops, closes the logs and
+prints ``osl sitl done {json}`` with the achieved real-time factor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from scenarios.catalog import Scenario, load_scenario
+from scenarios.seeding import EpisodeSeed
+from sitl.autopilot import Autopilot, FenceCircle
+from sitl.clock import SimClock
+from sitl.ezo import EzoEc
+from sitl.geo import LocalFrame
+from sitl.links import TlogWriter, open_link
+from sitl.mavlink_px4 import Px4Frontend
+from sitl.probe import ConductivityProbe
+from sitl.serial_ports import SensorBoard, open_sensor_port
+from sitl.server import SitlServer
+from sitl.world import River, TruthLog, World
+from vehicle_model import plume as plume_model
+
+PHYSICS_RATE_HZ = 100.0
+GUIDANCE_RATE_HZ = 20.0
+
+
+def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink: list[str] | None = None,
+               gcs: str | None = None, sensor_out: str | None = None, log_dir: str | Path | None = None,
+               scenario_fence: bool = True, boot_unix_s: float | None = None) -> SitlServer:
+    if not (math.isfinite(speed) and speed > 0):
+        raise ValueError(f"--speed must be > 0, got {speed}")
+    gens = EpisodeSeed(seed, 0, 0).generators()
+    state = plume_model.init_plume(scenario.domain, scenario.source, scenario.flow, scenario.plume, gens["plume"])
+    state = plume_model.spin_up(state, gens["plume"])
+    river = River(state, gens["plume"], scenario.plume.dt_s)
+    start = (scenario.start.x_m, scenario.start.y_m, scenario.start.heading_rad)
+    autopilot = Autopilot(start=start, current_fn=river.current_at, physics_rate_hz=PHYSICS_RATE_HZ,
+                          guidance_rate_hz=GUIDANCE_RATE_HZ)
+    probe = ConductivityProbe(scenario.sensor, gens["sensor"])
+    truth = TruthLog(log_dir) if log_dir is not None else None
+    world = World(autopilot, river, probe, scenario.sensor.depth_m, PHYSICS_RATE_HZ, truth)
+    frame = LocalFrame(scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m)
+    tlog = TlogWriter(Path(log_dir) / "sitl.tlog") if log_dir is not None else None
+    frontend = Px4Frontend(autopilot, frame, boot_unix_s=time.time() if boot_unix_s is None else boot_unix_s,
+                           tlog=tlog)
+    try:
+        for i, url in enumerate(mavlink or []):
+            frontend.add_link(f"api{i}" if i else "api", open_link(url))
+        if gcs:
+            frontend.add_link("gcs", open_link(gcs))
+        sensor = None
+        if sensor_out:
+            decimals = max(0, -math.floor(math.log10(scenario.sensor.resolution_uScm))) \
+                if scenario.sensor.resolution_uScm > 0 else 2
+            ezo = EzoEc(probe.read, default_interval_s=1.0 / scenario.sensor.rate_hz, decimals=decimals)
+            sensor = SensorBoard(open_sensor_port(sensor_out), ezo)
+    except OSError:
+        for link in frontend.links:
+            link.transport.close()
+        raise
+    if scenario_fence and scenario.source.exclusion_radius_m > 0:
+        frontend.preload_fence([FenceCircle(scenario.source.x_m, scenario.source.y_m,
+                                            scenario.source.exclusion_radius_m)])
+    server = SitlServer(world, frontend, SimClock(PHYSICS_RATE_HZ, speed), sensor, tlog)
+    if log_dir is not None:
+        meta = {"scenario": scenario.id, "seed": seed, "speed": speed, "origin": asdict(scenario.origin),
+                "start": asdict(scenario.start), "source": asdict(scenario.source), "addresses": addresses(server)}
+        (Path(log_dir) / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
+    return server
+
+
+def addresses(server: SitlServer) -> dict:
+    out: dict = {"mavlink": {}}
+    for link in server.frontend.links:
+        t = link.transport
+        out["mavlink"][link.name] = {"url": str(t.url), "local": list(t.local_address)}
+    if server.sensor is not None:
+        out["sensor"] = server.sensor.port.url
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario, args.scenario_dir)
+    try:
+        server = build_sitl(scenario, seed=args.seed, speed=args.speed, mavlink=args.mavlink or [DEFAULT_API],
+                            gcs=None if args.gcs == "none" else args.gcs,
+                            sensor_out=None if args.sensor_out == "none" else args.sensor_out,
+                            log_dir=args.log, scenario_fence=not args.no_scenario_fence)
+    except (ValueError, OSError) as exc:
+        print(f"osl: error: sitl: {exc}", file=sys.stderr)
+        return 2
+    previous = {sig: signal.signal(sig, server.stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        print("osl sitl ready " + json.dumps({"scenario": scenario.id, "speed": args.speed, **addresses(server)}),
+              flush=True)
+        stats = server.run(duration_s=args.duration)
+    finally:
+        server.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    print("osl sitl done " + json.dumps({"sim_s": round(stats.sim_s, 3), "wall_s": round(stats.wall_s, 3),
+                                         "real_time_factor": round(stats.real_time_factor, 3),
+                                         "behind_turns": stats.behind_turns,
+                                         "mavlink_errors": server.frontend.errors}), flush=True)
+    return 0
+
+
+DEFAULT_API = "udpout://127.0.0.1:14540"
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sitl", help="serve the simulated boat: MAVLink (PX4), the EZO-EC probe, logs",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenario", default="mondego", help="scenario name, id or TOML path (default: mondego)")
+    p.add_argument("--speed", type=float, default=1.0, help="sim seconds per wall second (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="campaign seed of the episode's randomness (default 0)")
+    p.add_argument("--mavlink", action="append", metavar="URL",
+                   help=f"API link (repeatable; default {DEFAULT_API}): udpout|udpin|tcpin|tcpout://host:port")
+    p.add_argument("--gcs", default="udpout://127.0.0.1:14550", metavar="URL",
+                   help="ground-station link (default udpout://127.0.0.1:14550; 'none' for none)")
+    p.add_argument("--sensor-out", default="tcp://127.0.0.1:5760", metavar="tcp://HOST:PORT|pty|none",
+                   help="where the EZO-EC probe talks (default tcp://127.0.0.1:5760)")
+    p.add_argument("--log", metavar="DIR", help="write sitl.tlog, truth.csv, events.csv and meta.json here")
+    p.add_argument("--duration", type=float, metavar="SIM_S", help="stop after this much sim time")
+    p.add_argument("--no-scenario-fence", action="store_true",
+                   help="do not preload the scenario's exclusion circle as a geofence")
+    p.set_defaults(handler=run)
