@@ -64,7 +64,7 @@ def test_typo_key_is_refused_naming_file_and_key(tmp_path):
 
 
 def test_missing_key(tmp_path):
-    msg = _bad(tmp_path, S1_TEXT.replace("release_rate_gps = 20.0\n", ""))
+    msg = _bad(tmp_path, S1_TEXT.replace("release_rate_gps = 18.0\n", ""))
     assert "source.release_rate_gps: missing key" in msg
 
 
@@ -84,7 +84,7 @@ def test_integer_field_refuses_a_float(tmp_path):
 
 
 def test_out_of_range(tmp_path):
-    msg = _bad(tmp_path, S1_TEXT.replace("release_rate_gps = 20.0", "release_rate_gps = -1.0"))
+    msg = _bad(tmp_path, S1_TEXT.replace("release_rate_gps = 18.0", "release_rate_gps = -1.0"))
     assert "source.release_rate_gps: expected > 0 g/s" in msg
 
 

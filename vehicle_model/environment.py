@@ -58,11 +58,15 @@ class FlowParams:
     """The river current and the Farrell flow field that carries the plume.
 
     The mean flow (``speed_mps`` towards ``direction_rad``) drives the boundary of a
-    2-D flow grid together with second-order coloured noise (gain G, damping zeta,
-    natural frequency omega); inside, the field relaxes by advection and diffusion
-    (``kx_m2ps``, ``ky_m2ps``). ``speed_min_mps``/``speed_max_mps`` and
-    ``swing_period_s`` model the slow swings of an upstream dam (off when the period is 0);
-    ``bank_slowdown_fraction`` slows the water near the banks (y edges of the domain).
+    2-D flow grid together with second-order coloured noise, one channel per corner and
+    component, ``x'' + 2 zeta omega x' + omega^2 x = G omega^2 xi(t)`` (unit white noise
+    xi; stationary standard deviation ``G sqrt(omega / (4 zeta))`` m/s); inside, the field
+    relaxes by advection and diffusion (``kx_m2ps``, ``ky_m2ps``). ``speed_min_mps``/
+    ``speed_max_mps`` and ``swing_period_s`` model the slow swings of an upstream dam (off
+    when the period is 0): the mean speed then swings sinusoidally between the two, with a
+    random phase, and ``speed_mps`` is only the nominal value. ``bank_slowdown_fraction``
+    slows the water near the banks (the y edges of the domain), parabolically across the river.
+    See ``vehicle_model.flow``.
     """
 
     speed_mps: float = field(metadata=spec("mean flow speed", "m/s", min=0))
@@ -72,7 +76,7 @@ class FlowParams:
     )
     kx_m2ps: float = field(metadata=spec("flow-field diffusivity along x (Farrell K_x)", "m^2/s", min=0))
     ky_m2ps: float = field(metadata=spec("flow-field diffusivity along y (Farrell K_y)", "m^2/s", min=0))
-    noise_gain: float = field(metadata=spec("coloured-noise gain G", "", min=0))
+    noise_gain: float = field(metadata=spec("coloured-noise gain G (SDE form)", "", min=0))
     noise_damping: float = field(metadata=spec("coloured-noise damping ratio zeta", "", gt=0))
     noise_freq_radps: float = field(metadata=spec("coloured-noise natural frequency omega", "rad/s", gt=0))
     grid_nx: int = field(default=21, metadata=spec("flow grid points along x", "", min=3))
@@ -98,7 +102,9 @@ class PlumeParams:
     Filaments are released at the source at a Poisson rate, advected by the local flow plus
     a centre-relative random velocity whose spread is ``centre_spread_m_per_sqrt_s`` (the
     random walk is scaled by sqrt(dt), so statistics do not depend on the step), and grow as
-    R^2 += gamma * dt. Each carries Q / rate grams.
+    R^2 += gamma * dt. Each carries Q / rate grams. Their depth random-walks with
+    ``vertical_spread_m_per_sqrt_s`` and sinks at ``sinking_speed_mps`` (dense salt water),
+    reflected at the surface and the river bed. See ``vehicle_model.plume``.
     """
 
     filament_rate_hz: float = field(metadata=spec("mean filament release rate", "1/s", gt=0))
@@ -107,6 +113,12 @@ class PlumeParams:
     )
     initial_radius_sq_m2: float = field(metadata=spec("filament R^2 at release", "m^2", gt=0))
     growth_m2ps: float = field(metadata=spec("filament growth gamma (dR^2/dt)", "m^2/s", min=0))
+    vertical_spread_m_per_sqrt_s: float = field(
+        default=0.0, metadata=spec("random-walk intensity of the filament depth", "m/sqrt(s)", min=0)
+    )
+    sinking_speed_mps: float = field(
+        default=0.0, metadata=spec("downward drift of the filaments (dense tracer)", "m/s", min=0)
+    )
     dt_s: float = field(default=0.1, metadata=spec("plume time step", "s", gt=0, max=1.0))
     warmup_s: float = field(default=300.0, metadata=spec("spin-up before the episode starts", "s", min=0))
     max_filaments: int = field(default=20000, metadata=spec("capacity of the filament arrays", "", min=1))
