@@ -56,6 +56,7 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
     probe = ConductivityProbe(scenario.sensor, gens["sensor"])
     truth = TruthLog(log_dir) if log_dir is not None else None
     world = World(autopilot, river, probe, scenario.sensor.depth_m, PHYSICS_RATE_HZ, truth)
+    world.advance(1)  # the first step loads (or compiles) the numba kernels: before the clock starts
     frame = LocalFrame(scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m)
     tlog = TlogWriter(Path(log_dir) / "sitl.tlog") if log_dir is not None else None
     frontend = Px4Frontend(autopilot, frame, boot_unix_s=time.time() if boot_unix_s is None else boot_unix_s,

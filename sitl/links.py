@@ -47,6 +47,8 @@ class LinkUrl:
 class UdpLink:
     """``udpout``: send to a fixed peer, accept from anyone. ``udpin``: bind, answer the last sender."""
 
+    datagram = True  # each read is whole frames: the parser restarts at every datagram
+
     def __init__(self, url: LinkUrl) -> None:
         self.url = url
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -95,6 +97,7 @@ class TcpLink:
 
     RETRY_S = 1.0
     MAX_BACKLOG = 1 << 16
+    datagram = False
 
     def __init__(self, url: LinkUrl, wall_s: float = 0.0) -> None:
         self.url = url

@@ -13,8 +13,11 @@ and ground stations use (see ``../shared/research/sitl-anchors.md``):
   (AUTO.MISSION), Offboard;
 - the mission protocol for missions, fences and rally points (``sitl.mission_protocol``);
 - offboard position setpoints (``SET_POSITION_TARGET_LOCAL_NED``/``_GLOBAL_INT``);
-- a parameter server over the autopilot's parameters and the link's own (``COM_DL_LOSS_T``,
-  ``NAV_DLL_ACT``, ``MIS_TAKEOFF_ALT``), PX4-style: integers bytewise in the float field.
+- a parameter server over the autopilot's parameters and the link's own (``NAV_DLL_ACT``,
+  ``MIS_TAKEOFF_ALT``), PX4-style: integers bytewise in the float field;
+- the watchdogs the autopilot leaves to its front-ends: offboard setpoints older than
+  ``COM_OF_LOSS_T`` and no ground-station heartbeat for ``COM_DL_LOSS_T`` call
+  ``autopilot.failsafe``.
 
 Time: everything here runs on the wall clock (``wall()``: heartbeats, stream rates, command
 acks, mission transfer retries, the offboard and data-link watchdogs), because MAVSDK's
@@ -87,8 +90,7 @@ SEVERITIES = {"emergency": 0, "alert": 1, "critical": 2, "error": 3, "warning": 
 
 # Parameters of the link layer itself (PX4 names), and which of all parameters are integers.
 LINK_PARAMS: dict[str, float] = {
-    "COM_DL_LOSS_T": 10.0,  # s without a ground-station heartbeat before the data-link failsafe
-    "NAV_DLL_ACT": 1.0,  # data-link loss action: 0 off, anything else holds
+    "NAV_DLL_ACT": 1.0,  # data-link loss (COM_DL_LOSS_T) action: 0 only warn, anything else holds
     "MIS_TAKEOFF_ALT": 0.0,  # read by MAVSDK's Action plugin; meaningless on the water
 }
 INT_PARAMS = frozenset({"NAV_DLL_ACT", "GF_ACTION", "COM_OBL_RC_ACT", "BAT1_N_CELLS", "MAV_SYS_ID", "MAV_COMP_ID",
@@ -251,7 +253,7 @@ class Px4Frontend:
             link.bad += 1
             link.reset_parser()
             return
-        if isinstance(link.transport, UdpLink):
+        if link.transport.datagram:
             link.reset_parser()  # a datagram is whole: never let a truncated one swallow the next
         for msg in messages:
             if msg.get_type() == "BAD_DATA" or msg.get_type().startswith("UNKNOWN"):
@@ -437,7 +439,7 @@ class Px4Frontend:
             return ml.MAVLink_heartbeat_message(ml.MAV_TYPE_SURFACE_BOAT, ml.MAV_AUTOPILOT_PX4, base,
                                                 px4_custom_mode(st.mode), state, 3)
         if msg_id == ml.MAVLINK_MSG_ID_SYS_STATUS:
-            health = SENSORS if self._armable() else SENSORS & ~ml.MAV_SYS_STATUS_PREARM_CHECK
+            health = SENSORS if st.armed or self._armable(st) else SENSORS & ~ml.MAV_SYS_STATUS_PREARM_CHECK
             return ml.MAVLink_sys_status_message(
                 SENSORS, SENSORS, health, 250, _clamp_u16(st.battery_voltage_v * 1000),
                 _clamp_i16(st.battery_current_a * 100), _percent(st.battery_remaining), 0, 0, 0, 0, 0, 0)
@@ -487,14 +489,18 @@ class Px4Frontend:
         return None
 
     def _throttle(self, st: Status) -> int:
-        max_n = self._param("THR_MAX_N", 0.0)
+        """VFR_HUD throttle: mean thrust as a percentage of full forward thrust."""
+        max_n = self._param("ASV_THR_FWD", 0.0)
         if max_n <= 0:
             return 0
         return int(min(100.0, 50.0 * (abs(st.thrust_left_n) + abs(st.thrust_right_n)) / max_n))
 
-    def _armable(self) -> bool:
-        check = getattr(self.ap, "prearm_check", None)
-        return True if check is None else bool(check().ok)
+    def _armable(self, st: Status) -> bool:
+        """The pre-arm checks of ``Autopilot.arm`` (battery above BAT_CRIT_THR, hull outside every
+        exclusion circle), for SYS_STATUS's PREARM_CHECK health bit (MAVSDK's ``is_armable``)."""
+        if st.battery_remaining < self._param("BAT_CRIT_THR", 0.0):
+            return False
+        return all(math.hypot(st.x_m - c.x_m, st.y_m - c.y_m) >= c.radius_m for c in self.ap.fence)
 
     # ----------------------------------------------------------------- dispatch
 
@@ -663,7 +669,7 @@ class Px4Frontend:
             return UNSUPPORTED
         period = link.intervals_s[msg_id]
         return Outcome(ml.MAV_RESULT_ACCEPTED,
-                       reply=ml.MAVLink_message_interval_message(msg_id, int(period * 1e6) if period > 0 else -1))
+                       reply=ml.MAVLink_message_interval_message(msg_id, round(period * 1e6) if period > 0 else -1))
 
     def _cmd_request_version(self, link: Link, cmd: Command):
         snapshot = self._snapshot(self.ap.status())
