@@ -65,11 +65,42 @@ class StrategyParams:
         default=80.0, metadata=spec("deviation gamma of the crossflow vector from the source direction", "deg",
                                     gt=0, max=180)
     )
+    source_step_sigmas: float = field(
+        default=3.0, metadata=spec("source-directed step l_e in estimated plume widths sigma_y", "", gt=0)
+    )
+    min_step_m: float = field(default=1.0, metadata=spec("shortest belief-derived step", "m", gt=0))
+    max_step_m: float = field(default=30.0, metadata=spec("longest belief-derived step", "m", gt=0))
     ellipse_scale: float = field(
         default=2.0, metadata=spec("declaration ellipse radii per standard deviation of x_s, y_s", "", gt=0)
+    )
+    ellipse_min_radius_m: float = field(default=1.0, metadata=spec("smallest declaration ellipse radius", "m", gt=0))
+    ellipse_points: int = field(default=8, metadata=spec("waypoints of the declaration ellipse", "", min=3))
+    move_timeout_factor: float = field(
+        default=3.0, metadata=spec("a goal is abandoned after this many times its travel time at agent speed", "",
+                                   min=1)
+    )
+    move_timeout_margin_s: float = field(
+        default=10.0, metadata=spec("added to every goal's time budget", "s", min=0)
+    )
+    sensor_timeout_s: float = field(
+        default=10.0, metadata=spec("the mission fails when no new sample arrives for this long", "s", gt=0)
     )
     surge_length_m: float = field(default=5.0, metadata=spec("Silkworm-Moth surge length l_s", "m", gt=0))
     cast_angle_deg: float = field(default=90.0, metadata=spec("Silkworm-Moth cast angle alpha_c", "deg", gt=0, max=180))
     cast_length_m: float = field(default=8.0, metadata=spec("Silkworm-Moth cast length l_c", "m", gt=0))
+    cast_legs: int = field(default=3, metadata=spec("Silkworm-Moth cast legs before the spiral", "", min=1))
     spiral_step_m: float = field(default=2.0, metadata=spec("Silkworm-Moth spiral growth per leg pair", "m", gt=0))
     infotaxis_step_m: float = field(default=5.0, metadata=spec("Infotaxis candidate move length", "m", gt=0))
+    infotaxis_directions: int = field(
+        default=8, metadata=spec("Infotaxis candidate moves, evenly spaced headings", "", min=2)
+    )
+    infotaxis_outcomes: int = field(
+        default=8, metadata=spec("Infotaxis reading bins (below tau_d, then sigma_m wide)", "", min=2)
+    )
+    infotaxis_cell_m: float = field(
+        default=1.0, metadata=spec("Infotaxis entropy grid cell over (x_s, y_s)", "m", gt=0)
+    )
+
+    def __post_init__(self) -> None:
+        if not self.min_step_m <= self.max_step_m:
+            raise ValueError("min_step_m must not exceed max_step_m")

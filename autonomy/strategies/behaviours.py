@@ -1,0 +1,641 @@
+"""The py_trees behaviours every strategy is built from, and the state they share.
+
+Lifecycle (py_trees): configuration in ``__init__`` (so ``osl tree`` renders a tree with no boat),
+ports in ``setup(**kwargs)`` (``helm``, ``sensor``, ``belief``, ``record``, ``cpu_clock``), a goal
+sent when a move starts, a non-blocking ``update`` and the move cancelled in ``terminate``.
+
+Shared state lives on the py_trees blackboard under one namespace per mission (``/osl`` by
+default; :data:`KEYS` lists every key with its meaning and initial value); the mission writes the
+initial values and removes the keys when it ends, so nothing leaks from one episode to the next.
+
+Time is the mission clock only (``Vehicle.time_s``): every goal carries a time budget (its travel
+time at the agent speed times ``move_timeout_factor`` plus ``move_timeout_margin_s``) after which it
+is abandoned, and the mission fails when the sensor has sent nothing new for ``sensor_timeout_s``.
+py_trees' own timers read the wall clock and are not used.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import py_trees
+from py_trees.common import Access, Status
+
+from autonomy.config import SearchParams, StrategyParams
+from autonomy.ports import ConductivitySensor, Sample, Vehicle
+from autonomy.strategies import moves
+from autonomy.strategies.moves import Point
+from autonomy.strategies.records import Behaviour, DecisionRecord, Declaration, Trigger
+
+NAMESPACE = "/osl"
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A reading at or above the detection threshold, kept for Memory Recovery."""
+
+    time_s: float
+    position_m: Point
+    concentration_gpm3: float
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The goal being followed: the waypoints of one decision and what may interrupt it."""
+
+    decision: int  # index of the decision in the record
+    behaviour: Behaviour
+    waypoints_m: tuple[Point, ...]
+    issued_s: float
+    deadline_s: float  # mission-clock time after which the plan is abandoned
+    detected: bool  # detection state when it was decided
+    onsets: int  # detection onsets counted when it was decided
+    preemptible: bool  # whether a change of detection state may interrupt it
+
+
+@dataclass(frozen=True)
+class Due:
+    """A decision is due this tick: why, and the processor time when it was noticed."""
+
+    trigger: Trigger
+    cpu_s: float
+
+
+@dataclass(frozen=True)
+class Move:
+    """What a decision leaf chose: waypoints, the numbers behind them and, when the leaf labels its
+    decisions itself (Fast-Cognitive), the behaviour."""
+
+    waypoints_m: tuple[Point, ...]
+    detail: dict[str, float]
+    behaviour: Behaviour | None = None
+
+
+@dataclass(frozen=True)
+class BeliefParameters:
+    """What the belief tells the decisions: the estimated source, the uncertainty U_t, the standard
+    deviations of x_s and y_s, the estimated plume width sigma_y at the agent and the farther of the
+    two estimated plume boundaries crosswind of the agent."""
+
+    estimate_m: Point
+    uncertainty_m: float
+    source_std_m: tuple[float, float]
+    plume_width_m: float
+    far_edge_m: Point
+    far_edge_distance_m: float
+
+
+KEYS: dict[str, tuple[str, Callable[[], Any]]] = {
+    "state/started_s": ("mission-clock time the mission started", lambda: math.nan),
+    "state/sample": ("newest sample consumed (Sample) or None", lambda: None),
+    "state/evaluated_s": ("time of the newest sample evaluated for detection", lambda: -math.inf),
+    "state/concentration_gpm3": ("newest valid reading", lambda: math.nan),
+    "state/detected": ("newest valid reading >= tau_d", lambda: False),
+    "state/onsets": ("number of detection onsets (no detection -> detection)", lambda: 0),
+    "state/plume_found": ("a reading has reached tau_d", lambda: False),
+    "state/memory": ("every detection, as Contact, for Memory Recovery", list),
+    "state/revisited": ("memory indices already revisited by Memory Recovery", set),
+    "state/due": ("the decision due this tick (Due) or None", lambda: None),
+    "state/parameters": ("belief-derived parameters of the decision being taken (BeliefParameters)", lambda: None),
+    "state/summary": ("belief summary of the decision being taken", lambda: None),
+    "state/crossflow_sign": ("sign of the last crossflow deviation (0: none yet)", lambda: 0),
+    "state/u1_m": ("U_t at the first Fast-Cognitive decision (alpha = U_t / U_1)", lambda: math.nan),
+    "state/declared": ("the declared source position, once declared", lambda: None),
+    "state/failure": ("why the mission failed, if it did", lambda: None),
+    "plan": ("the goal being followed (Plan) or None", lambda: None),
+    "plan_waypoint": ("index of the plan waypoint being flown", lambda: 0),
+    "moth/casts": ("Silkworm-Moth cast legs flown since the last surge", lambda: 0),
+    "moth/spiral_legs": ("Silkworm-Moth spiral legs flown since the last surge", lambda: 0),
+}
+
+
+class Helm:
+    """The one place behaviours command the vehicle.
+
+    A goal goes out at once; a cancel is held until the end of the tick and dropped if another
+    behaviour sends a goal in the same tick, so a move pre-empted by a new decision never stops the
+    boat in between. Sending the goal already being followed again is a no-op.
+    """
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        self.vehicle = vehicle
+        self.goal_m: Point | None = None
+        self._cancel_pending = False
+
+    @property
+    def time_s(self) -> float:
+        return self.vehicle.time_s
+
+    def position_m(self) -> Point:
+        x, y = self.vehicle.position_m()
+        return (float(x), float(y))
+
+    def goto(self, goal_m: Point) -> None:
+        self._cancel_pending = False
+        if goal_m != self.goal_m:
+            self.vehicle.goto(float(goal_m[0]), float(goal_m[1]))
+            self.goal_m = goal_m
+
+    def goal_reached(self) -> bool:
+        return self.goal_m is not None and self.vehicle.goal_reached()
+
+    def cancel(self) -> None:
+        if self.goal_m is not None:
+            self._cancel_pending = True
+
+    def end_tick(self) -> None:
+        if self._cancel_pending:
+            self.vehicle.hold()
+            self.goal_m = None
+            self._cancel_pending = False
+
+
+class OslBehaviour(py_trees.behaviour.Behaviour):
+    """A behaviour with a namespaced blackboard client and the ports it names in ``PORTS``."""
+
+    READS: tuple[str, ...] = ()
+    WRITES: tuple[str, ...] = ()
+    PORTS: tuple[str, ...] = ("helm",)
+
+    def __init__(self, name: str, *, namespace: str = NAMESPACE) -> None:
+        super().__init__(name)
+        self.bb = self.attach_blackboard_client(name=name, namespace=namespace)
+        for key in self.READS:
+            self.bb.register_key(key, access=Access.READ)
+        for key in self.WRITES:
+            self.bb.register_key(key, access=Access.WRITE)
+
+    def setup(self, **kwargs: Any) -> None:
+        for port in self.PORTS:
+            if kwargs.get(port) is None:
+                raise ValueError(f"{self.name} ({type(self).__name__}) needs setup({port}=...)")
+            setattr(self, port, kwargs[port])
+
+
+class Condition(OslBehaviour):
+    """SUCCESS when :meth:`check` holds, FAILURE otherwise."""
+
+    def check(self) -> bool:
+        raise NotImplementedError
+
+    def update(self) -> Status:
+        return Status.SUCCESS if self.check() else Status.FAILURE
+
+
+# --------------------------------------------------------------------------- sensing
+
+
+class Sensing(OslBehaviour):
+    """Takes the newest conductivity sample and, if there is a belief, updates it at the agent's
+    position. Each sample is consumed once, however many Sensing nodes the tree holds. FAILURE when
+    no new sample has come for ``sensor_timeout_s`` of mission time."""
+
+    READS = ("state/started_s",)
+    WRITES = ("state/sample", "state/failure")
+    PORTS = ("helm", "sensor")
+
+    def __init__(self, params: StrategyParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Sensing", namespace=namespace)
+        self.timeout_s = params.sensor_timeout_s
+        self.belief: Any = None
+        self.sensor: ConductivitySensor
+
+    def setup(self, **kwargs: Any) -> None:
+        super().setup(**kwargs)
+        self.belief = kwargs.get("belief")
+
+    def update(self) -> Status:
+        now = self.helm.time_s
+        last: Sample | None = self.bb.get("state/sample")
+        sample = self.sensor.latest()
+        if sample is not None and (last is None or sample.time_s > last.time_s):
+            self.bb.set("state/sample", sample)
+            if self.belief is not None:
+                x, y = self.helm.position_m()
+                self.belief.update(x, y, sample.concentration_gpm3)
+            last = sample
+        since = last.time_s if last is not None else self.bb.get("state/started_s")
+        if now - since > self.timeout_s:
+            self.bb.set("state/failure", f"no new conductivity sample for {now - since:.1f} s "
+                                         f"(sensor_timeout_s = {self.timeout_s:g})")
+            return Status.FAILURE
+        self.feedback_message = "no sample yet" if last is None else f"c = {last.concentration_gpm3:.3g} g/m^3"
+        return Status.SUCCESS
+
+
+class EvaluatingOdourState(OslBehaviour):
+    """Detection state c_t >= tau_d of the newest valid reading; counts detection onsets and keeps
+    every detection in memory. A NaN or infinite reading leaves the state unchanged."""
+
+    READS = ("state/sample",)
+    WRITES = ("state/evaluated_s", "state/concentration_gpm3", "state/detected", "state/onsets",
+              "state/plume_found", "state/memory")
+
+    def __init__(self, search: SearchParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Evaluating Odour State", namespace=namespace)
+        self.tau_d = search.tau_d_gpm3
+
+    def update(self) -> Status:
+        sample: Sample | None = self.bb.get("state/sample")
+        if sample is None or sample.time_s <= self.bb.get("state/evaluated_s"):
+            return Status.SUCCESS
+        self.bb.set("state/evaluated_s", sample.time_s)
+        c = sample.concentration_gpm3
+        if not math.isfinite(c):
+            return Status.SUCCESS
+        detected = c >= self.tau_d
+        if detected:
+            self.bb.get("state/memory").append(Contact(sample.time_s, self.helm.position_m(), c))
+            if not self.bb.get("state/detected"):
+                self.bb.set("state/onsets", self.bb.get("state/onsets") + 1)
+            self.bb.set("state/plume_found", True)
+        self.bb.set("state/detected", detected)
+        self.bb.set("state/concentration_gpm3", c)
+        self.feedback_message = "detecting" if detected else "no detection"
+        return Status.SUCCESS
+
+
+class PlumeNotFound(Condition):
+    """No reading has reached tau_d yet."""
+
+    READS = ("state/plume_found",)
+
+    def __init__(self, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Plume Not Found?", namespace=namespace)
+
+    def check(self) -> bool:
+        return not self.bb.get("state/plume_found")
+
+
+class OdourDetected(Condition):
+    """The newest valid reading is at or above tau_d (c_t >= tau_d)."""
+
+    READS = ("state/detected",)
+
+    def __init__(self, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Odour Detected?", namespace=namespace)
+
+    def check(self) -> bool:
+        return bool(self.bb.get("state/detected"))
+
+
+# --------------------------------------------------------------------------- moving
+
+
+def time_budget_s(start: Point, waypoints: tuple[Point, ...], search: SearchParams, params: StrategyParams) -> float:
+    """How long a path may take on the mission clock before it is abandoned."""
+    travel_s = moves.path_length_m(start, waypoints) / search.agent_speed_mps
+    return params.move_timeout_factor * travel_s + params.move_timeout_margin_s
+
+
+class ZigZagUpflow(OslBehaviour):
+    """Initial plume search: legs at +-``zigzag_angle_deg`` from upflow, ``zigzag_leg_m`` long (the
+    first half as long, so that the zig-zag is centred on the start), alternating, until the plume is
+    found. Each leg is a recorded decision; the leg is cancelled when the behaviour is interrupted."""
+
+    READS = ("state/concentration_gpm3", "state/detected")
+    PORTS = ("helm", "record", "cpu_clock")
+
+    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Zig-Zag Upflow", namespace=namespace)
+        self.search, self.params = search, params
+        self.sign = 1
+        self.deadline_s = math.inf
+        self.record: DecisionRecord
+
+    def initialise(self) -> None:
+        self.sign = 1
+        self._start_leg(Trigger.START, self.params.zigzag_leg_m / 2)
+
+    def _start_leg(self, trigger: Trigger, length_m: float) -> None:
+        t0 = self.cpu_clock()
+        here = self.helm.position_m()
+        upflow = moves.upflow_rad(self.search.flow_direction_rad)
+        heading = upflow + self.sign * math.radians(self.params.zigzag_angle_deg)
+        goal = moves.leg(here, heading, length_m)
+        now = self.helm.time_s
+        self.deadline_s = now + time_budget_s(here, (goal,), self.search, self.params)
+        self.helm.goto(goal)
+        self.record.add(time_s=now, position_m=here, behaviour=Behaviour.PLUME_SEARCH, trigger=trigger,
+                        waypoints_m=(goal,), concentration_gpm3=self.bb.get("state/concentration_gpm3"),
+                        detected=self.bb.get("state/detected"), compute_s=self.cpu_clock() - t0,
+                        detail={"sign": self.sign, "heading_rad": heading, "length_m": length_m})
+        self.feedback_message = f"leg {'left' if self.sign > 0 else 'right'} to ({goal[0]:.1f}, {goal[1]:.1f})"
+
+    def update(self) -> Status:
+        reached = self.helm.goal_reached()
+        if reached or self.helm.time_s > self.deadline_s:
+            self.sign = -self.sign
+            self._start_leg(Trigger.ARRIVAL if reached else Trigger.TIMEOUT, self.params.zigzag_leg_m)
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.helm.cancel()
+
+
+class Moving(OslBehaviour):
+    """Follows the current plan waypoint by waypoint; a new plan replaces the current goal at once.
+    SUCCESS (and hold) once the source is declared; the move is cancelled if interrupted."""
+
+    READS = ("plan", "state/declared")
+    WRITES = ("plan_waypoint",)
+
+    def __init__(self, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Moving", namespace=namespace)
+        self.plan_id: int | None = None
+
+    def initialise(self) -> None:
+        self.plan_id = None
+
+    def update(self) -> Status:
+        if self.bb.get("state/declared") is not None:
+            self.helm.cancel()
+            self.feedback_message = "source declared"
+            return Status.SUCCESS
+        plan: Plan | None = self.bb.get("plan")
+        if plan is None:
+            self.feedback_message = "no plan"
+            return Status.RUNNING
+        index = self.bb.get("plan_waypoint")
+        if plan.decision != self.plan_id:
+            self.plan_id, index = plan.decision, 0
+        elif self.helm.goal_reached() and index < len(plan.waypoints_m) - 1:
+            index += 1
+        self.bb.set("plan_waypoint", index)
+        goal = plan.waypoints_m[index]
+        self.helm.goto(goal)
+        self.feedback_message = f"{plan.behaviour} to ({goal[0]:.1f}, {goal[1]:.1f})"
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.helm.cancel()
+
+
+# --------------------------------------------------------------------------- triggers and decisions
+
+
+class NoDecisionDue(OslBehaviour):
+    """Trigger conditions. SUCCESS while the current plan goes on; FAILURE, with the reason written to
+    ``state/due``, when a decision is due: no plan yet, the plan's last waypoint reached, its time
+    budget spent, or (for a pre-emptible plan) a detection onset (``on_onset``) or a loss of contact
+    (``on_loss``) since it was decided."""
+
+    READS = ("plan", "plan_waypoint", "state/detected", "state/onsets")
+    WRITES = ("state/due",)
+    PORTS = ("helm", "cpu_clock")
+
+    def __init__(self, *, on_onset: bool, on_loss: bool, namespace: str = NAMESPACE) -> None:
+        super().__init__("No Decision Due?", namespace=namespace)
+        self.on_onset, self.on_loss = on_onset, on_loss
+
+    def due(self) -> Trigger | None:
+        plan: Plan | None = self.bb.get("plan")
+        if plan is None:
+            return Trigger.START
+        if self.bb.get("plan_waypoint") == len(plan.waypoints_m) - 1 and self.helm.goal_reached():
+            return Trigger.ARRIVAL
+        if self.helm.time_s > plan.deadline_s:
+            return Trigger.TIMEOUT
+        if plan.preemptible:
+            onset = self.on_onset and self.bb.get("state/onsets") > plan.onsets
+            loss = self.on_loss and plan.detected and not self.bb.get("state/detected")
+            if onset or loss:
+                return Trigger.DETECTION
+        return None
+
+    def update(self) -> Status:
+        trigger = self.due()
+        if trigger is None:
+            self.bb.set("state/due", None)
+            return Status.SUCCESS
+        self.bb.set("state/due", Due(trigger, self.cpu_clock()))
+        self.feedback_message = f"decision due: {trigger}"
+        return Status.FAILURE
+
+
+class Decide(OslBehaviour):
+    """A decision leaf: :meth:`decide` returns the waypoints and the numbers behind them, or None when
+    it does not apply (FAILURE, so that a selector tries the next). The decision is recorded with the
+    processor time since the trigger was noticed, and becomes the plan that Moving follows."""
+
+    behaviour: Behaviour
+    preemptible = True
+    READS = ("state/due", "state/detected", "state/onsets", "state/concentration_gpm3", "state/summary",
+             "state/parameters")
+    WRITES = ("plan",)
+    PORTS = ("helm", "record", "cpu_clock")
+
+    def __init__(self, name: str, search: SearchParams, params: StrategyParams, *,
+                 namespace: str = NAMESPACE) -> None:
+        super().__init__(name, namespace=namespace)
+        self.search, self.params = search, params
+        self.record: DecisionRecord
+
+    def decide(self) -> Move | None:
+        raise NotImplementedError
+
+    def update(self) -> Status:
+        move = self.decide()
+        if move is None:
+            return Status.FAILURE
+        self.commit(move)
+        return Status.SUCCESS
+
+    def commit(self, move: Move) -> None:
+        behaviour = move.behaviour or self.behaviour
+        due: Due = self.bb.get("state/due")
+        now, here = self.helm.time_s, self.helm.position_m()
+        detected = bool(self.bb.get("state/detected"))
+        decision = self.record.add(
+            time_s=now, position_m=here, behaviour=behaviour, trigger=due.trigger, waypoints_m=move.waypoints_m,
+            concentration_gpm3=self.bb.get("state/concentration_gpm3"), detected=detected,
+            belief=self.bb.get("state/summary"), compute_s=self.cpu_clock() - due.cpu_s, detail=move.detail)
+        self.bb.set("plan", Plan(
+            decision=decision.index, behaviour=behaviour, waypoints_m=decision.waypoints_m, issued_s=now,
+            deadline_s=now + time_budget_s(here, decision.waypoints_m, self.search, self.params),
+            detected=detected, onsets=self.bb.get("state/onsets"), preemptible=self.preemptible))
+        self.feedback_message = f"{behaviour} to ({decision.goal_m[0]:.1f}, {decision.goal_m[1]:.1f})"
+
+    @property
+    def parameters(self) -> BeliefParameters:
+        return self.bb.get("state/parameters")
+
+
+# --------------------------------------------------------------------------- supporting behaviours
+
+
+class EllipseFlown(Condition):
+    """The plan just finished (reached or timed out) was the declaration ellipse."""
+
+    READS = ("plan", "state/due")
+
+    def __init__(self, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Ellipse Flown?", namespace=namespace)
+
+    def check(self) -> bool:
+        plan: Plan | None = self.bb.get("plan")
+        due: Due | None = self.bb.get("state/due")
+        return (plan is not None and plan.behaviour is Behaviour.DECLARATION and due is not None
+                and due.trigger in (Trigger.ARRIVAL, Trigger.TIMEOUT))
+
+
+class DeclareSource(OslBehaviour):
+    """Declares the current estimate as the source (after the ellipse has refined the belief)."""
+
+    READS = ("state/parameters", "state/summary")
+    WRITES = ("state/declared",)
+    PORTS = ("helm", "record")
+
+    def __init__(self, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Declare Source", namespace=namespace)
+
+    def update(self) -> Status:
+        p: BeliefParameters = self.bb.get("state/parameters")
+        self.record.declare(Declaration(time_s=self.helm.time_s, position_m=self.helm.position_m(),
+                                        source_m=p.estimate_m, uncertainty_m=p.uncertainty_m,
+                                        belief=self.bb.get("state/summary")))
+        self.bb.set("state/declared", p.estimate_m)
+        self.feedback_message = f"source declared at ({p.estimate_m[0]:.1f}, {p.estimate_m[1]:.1f})"
+        return Status.SUCCESS
+
+
+class DeclarationConditions(Condition):
+    """U_t < theta_1 and the agent within theta_2 of the estimated source."""
+
+    READS = ("state/parameters",)
+
+    def __init__(self, search: SearchParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Declaration Conditions?", namespace=namespace)
+        self.search = search
+
+    def check(self) -> bool:
+        p: BeliefParameters = self.bb.get("state/parameters")
+        near = moves.distance_m(self.helm.position_m(), p.estimate_m) < self.search.theta2_m
+        return near and p.uncertainty_m < self.search.theta1_m
+
+
+class DeclarationEllipse(Decide):
+    """An ellipse around the estimated source aligned with the flow, its radii ``ellipse_scale`` times
+    the standard deviations of the estimate along and across the flow (at least
+    ``ellipse_min_radius_m``), flown once to refine the belief; not pre-empted by detections."""
+
+    behaviour = Behaviour.DECLARATION
+    preemptible = False
+
+    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Declaration Ellipse", search, params, namespace=namespace)
+
+    def decide(self) -> Move:
+        p = self.parameters
+        phi = self.search.flow_direction_rad
+        # The belief gives the standard deviations along x and y; project them on the flow axes
+        # (exact when the flow runs along x or y, as in every catalog scenario).
+        sx, sy = p.source_std_m
+        along = math.hypot(sx * math.cos(phi), sy * math.sin(phi))
+        across = math.hypot(sx * math.sin(phi), sy * math.cos(phi))
+        r_along = max(self.params.ellipse_scale * along, self.params.ellipse_min_radius_m)
+        r_across = max(self.params.ellipse_scale * across, self.params.ellipse_min_radius_m)
+        waypoints = moves.ellipse_waypoints(p.estimate_m, r_along, r_across, phi, self.params.ellipse_points,
+                                            self.helm.position_m())
+        return Move(waypoints, {"r_along_m": r_along, "r_across_m": r_across, "uncertainty_m": p.uncertainty_m})
+
+
+class RecoveryConditions(Condition):
+    """The agent within theta_2 of the estimate while U_t > theta_1 (a sign of belief divergence), and
+    a remembered detection not yet revisited lies farther than theta_2 away."""
+
+    READS = ("state/parameters", "state/memory", "state/revisited")
+
+    def __init__(self, search: SearchParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Recovery Conditions?", namespace=namespace)
+        self.search = search
+
+    def check(self) -> bool:
+        p: BeliefParameters = self.bb.get("state/parameters")
+        here = self.helm.position_m()
+        if moves.distance_m(here, p.estimate_m) >= self.search.theta2_m or p.uncertainty_m <= self.search.theta1_m:
+            return False
+        return best_contact(self.bb.get("state/memory"), self.bb.get("state/revisited"), here,
+                            self.search.theta2_m) is not None
+
+
+def best_contact(memory: list[Contact], revisited: set[int], here: Point, min_distance_m: float) -> int | None:
+    """Index of the strongest remembered detection not yet revisited and farther than ``min_distance_m``."""
+    best, best_c = None, -math.inf
+    for i, contact in enumerate(memory):
+        if i in revisited or moves.distance_m(here, contact.position_m) <= min_distance_m:
+            continue
+        if contact.concentration_gpm3 > best_c:
+            best, best_c = i, contact.concentration_gpm3
+    return best
+
+
+class ReturnToContact(Decide):
+    """Memory Recovery: go back to the strongest remembered detection not yet revisited."""
+
+    behaviour = Behaviour.RECOVERY
+    READS = (*Decide.READS, "state/memory")
+    WRITES = (*Decide.WRITES, "state/revisited")
+
+    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Return To Contact", search, params, namespace=namespace)
+
+    def decide(self) -> Move | None:
+        memory, revisited = self.bb.get("state/memory"), self.bb.get("state/revisited")
+        index = best_contact(memory, revisited, self.helm.position_m(), self.search.theta2_m)
+        if index is None:
+            return None
+        self.bb.set("state/revisited", revisited | {index})
+        contact = memory[index]
+        return Move((contact.position_m,), {"contact_concentration_gpm3": contact.concentration_gpm3,
+                                            "contact_time_s": contact.time_s})
+
+
+def declaration_branch(search: SearchParams, params: StrategyParams, namespace: str) -> py_trees.behaviour.Behaviour:
+    """? Source Declaration: declare once the ellipse is flown; start the ellipse when U_t < theta_1 near
+    the estimate."""
+    return py_trees.composites.Selector("Source Declaration", memory=False, children=[
+        py_trees.composites.Sequence("Declare", memory=False, children=[
+            EllipseFlown(namespace=namespace), DeclareSource(namespace=namespace)]),
+        py_trees.composites.Sequence("Refine", memory=False, children=[
+            DeclarationConditions(search, namespace=namespace),
+            DeclarationEllipse(search, params, namespace=namespace)]),
+    ])
+
+
+def recovery_branch(search: SearchParams, params: StrategyParams, namespace: str) -> py_trees.behaviour.Behaviour:
+    return py_trees.composites.Sequence("Memory Recovery", memory=False, children=[
+        RecoveryConditions(search, namespace=namespace), ReturnToContact(search, params, namespace=namespace)])
+
+
+def plume_search_branch(search: SearchParams, params: StrategyParams, namespace: str) -> py_trees.behaviour.Behaviour:
+    """→ Initial Plume Search: sense, and zig-zag upflow until the first detection."""
+    return py_trees.composites.Sequence("Initial Plume Search", memory=False, children=[
+        Sensing(params, namespace=namespace), EvaluatingOdourState(search, namespace=namespace),
+        PlumeNotFound(namespace=namespace), ZigZagUpflow(search, params, namespace=namespace)])
+
+
+def reactive_branch(name: str, search: SearchParams, params: StrategyParams, deliberative: py_trees.behaviour.Behaviour,
+                    *, on_onset: bool, on_loss: bool, namespace: str) -> py_trees.behaviour.Behaviour:
+    """‖ the reactive decision branch: Sensing, Evaluating Odour State, Trigger Conditions (which run
+    the deliberative branch when a decision is due) and Moving, all ticked every tick in that order, so
+    a decision taken on a reading moves the boat in the same tick. Succeeds once the source is declared."""
+    moving = Moving(namespace=namespace)
+    triggers = py_trees.composites.Selector("Trigger Conditions", memory=False, children=[
+        NoDecisionDue(on_onset=on_onset, on_loss=on_loss, namespace=namespace), deliberative])
+    return py_trees.composites.Parallel(
+        name, policy=py_trees.common.ParallelPolicy.SuccessOnSelected([moving], synchronise=False),
+        children=[Sensing(params, namespace=namespace), EvaluatingOdourState(search, namespace=namespace),
+                  triggers, moving])
+
+
+def next_crossflow_sign(previous: int, here: Point, p: BeliefParameters, flow_direction_rad: float) -> int:
+    """Crossflow deviations alternate sides; the first turns towards the farther estimated plume boundary."""
+    if previous:
+        return -previous
+    return moves.side_of(here, moves.source_angle_rad(here, p.estimate_m, flow_direction_rad), p.far_edge_m)

@@ -1,0 +1,142 @@
+"""Infotaxis (Vergassola, Villermaux and Shraiman, Nature 2007) on the particle belief: at each goal
+arrival, of ``infotaxis_directions`` candidate moves of ``infotaxis_step_m``, take the one that
+minimises the expected entropy of the source position after a reading there.
+
+Entropy is that of the belief's (x_s, y_s) marginal on a grid of ``infotaxis_cell_m`` cells. The
+reading z at a candidate r follows the belief's Gaussian likelihood, z ~ N(C(theta_i; r), sigma_m^2),
+binned into ``infotaxis_outcomes`` outcomes: below tau_d, then bins sigma_m wide. With f(r) the
+probability that the source lies within theta_2 of r (found: entropy 0), the expected entropy is
+
+    E[S](r) = sum_k Z_k H(u_k / Z_k),  u_ik = w_i (1 - f_i) P(bin k | theta_i),  Z_k = sum_i u_ik,
+
+which is Vergassola's expected entropy change plus the current entropy. The Source Declaration
+behaviour of the Fast-Cognitive family ends the search, as for the other belief-based strategies.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import py_trees
+from numba import njit
+
+from autonomy.belief import gaussian_plume
+from autonomy.config import SearchParams, StrategyParams
+from autonomy.strategies import moves
+from autonomy.strategies.behaviours import (
+    Decide,
+    DeriveParameters,
+    Move,
+    declaration_branch,
+    plume_search_branch,
+    reactive_branch,
+)
+from autonomy.strategies.records import Behaviour
+
+
+def outcome_edges(search: SearchParams, n_outcomes: int) -> np.ndarray:
+    """Inner edges of the reading bins: tau_d, tau_d + sigma_m, ... (``n_outcomes - 1`` of them)."""
+    return search.tau_d_gpm3 + search.sigma_m_gpm3 * np.arange(n_outcomes - 1, dtype=np.float64)
+
+
+def source_cells(xy: np.ndarray, cell_m: float) -> tuple[np.ndarray, int]:
+    """Compact grid-cell index of each particle's (x_s, y_s) and the number of occupied cells."""
+    ij = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
+    _, cells = np.unique(ij[:, 0] * (ij[:, 1].max() + 1) + ij[:, 1], return_inverse=True)
+    return cells.astype(np.int64), int(cells.max()) + 1
+
+
+@njit(cache=True)
+def _expected_entropy(conc: np.ndarray, weights: np.ndarray, found: np.ndarray, cells: np.ndarray, n_cells: int,
+                      edges: np.ndarray, sigma: float) -> float:
+    n_out = edges.size + 1
+    acc = np.zeros((n_out, n_cells))
+    scale = 1.0 / (sigma * math.sqrt(2.0))
+    for i in range(conc.size):
+        w = weights[i]
+        if found[i] or w <= 0.0:
+            continue
+        c = cells[i]
+        below = 0.0
+        for k in range(n_out - 1):
+            cdf = 0.5 * (1.0 + math.erf((edges[k] - conc[i]) * scale))
+            acc[k, c] += w * (cdf - below)
+            below = cdf
+        acc[n_out - 1, c] += w * (1.0 - below)
+    total = 0.0
+    for k in range(n_out):
+        z = 0.0
+        s = 0.0
+        for c in range(n_cells):
+            a = acc[k, c]
+            if a > 0.0:
+                z += a
+                s += a * math.log(a)
+        if z > 0.0:
+            total += z * math.log(z) - s
+    return total
+
+
+def expected_entropy(conc: np.ndarray, weights: np.ndarray, found: np.ndarray, cells: np.ndarray, n_cells: int,
+                     edges: np.ndarray, sigma_m_gpm3: float) -> float:
+    """Expected entropy (nats) of the source-position marginal after one reading at a candidate whose
+    predicted concentrations per particle are ``conc``; ``found`` marks particles within theta_2."""
+    return float(_expected_entropy(np.ascontiguousarray(conc, dtype=np.float64),
+                                   np.ascontiguousarray(weights, dtype=np.float64),
+                                   np.ascontiguousarray(found, dtype=np.bool_), cells, n_cells,
+                                   np.ascontiguousarray(edges, dtype=np.float64), float(sigma_m_gpm3)))
+
+
+def entropy(weights: np.ndarray, cells: np.ndarray, n_cells: int) -> float:
+    """Entropy (nats) of the source-position marginal on the cell grid."""
+    mass = np.bincount(cells, weights=weights, minlength=n_cells)
+    mass = mass[mass > 0] / mass.sum()
+    return float(-(mass * np.log(mass)).sum())
+
+
+class InfotaxisStep(Decide):
+    """The candidate move minimising the expected entropy."""
+
+    behaviour = Behaviour.INFOTAXIS
+    PORTS = (*Decide.PORTS, "belief")
+
+    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
+        super().__init__("Infotaxis Step", search, params, namespace=namespace)
+        self.edges = outcome_edges(search, params.infotaxis_outcomes)
+
+    def decide(self) -> Move:
+        b = self.belief
+        particles, weights = b.particles, b.weights
+        cells, n_cells = source_cells(particles[:, :2], self.params.infotaxis_cell_m)
+        here = self.helm.position_m()
+        upflow = moves.upflow_rad(self.search.flow_direction_rad)
+        n = self.params.infotaxis_directions
+        best, best_goal, best_heading = math.inf, here, upflow
+        for j in range(n):
+            heading = upflow + 2 * math.pi * j / n
+            goal = moves.leg(here, heading, self.params.infotaxis_step_m)
+            conc = gaussian_plume.concentration(
+                goal[0], goal[1], particles, flow_speed_mps=self.search.flow_speed_mps,
+                flow_direction_rad=self.search.flow_direction_rad, water_depth_m=b.water_depth_m,
+                sensor_depth_m=b.sensor_depth_m, source_depth_m=b.source_depth_m)
+            found = np.hypot(particles[:, 0] - goal[0], particles[:, 1] - goal[1]) < self.search.theta2_m
+            value = expected_entropy(conc, weights, found, cells, n_cells, self.edges, self.search.sigma_m_gpm3)
+            if value < best:
+                best, best_goal, best_heading = value, goal, heading
+        return Move((best_goal,), {"expected_entropy_nats": best, "entropy_nats": entropy(weights, cells, n_cells),
+                                   "angle_rad": moves.wrap_rad(best_heading),
+                                   "length_m": self.params.infotaxis_step_m})
+
+
+def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py_trees.behaviour.Behaviour:
+    deliberative = py_trees.composites.Sequence("Deliberative", memory=False, children=[
+        DeriveParameters(namespace=namespace),
+        py_trees.composites.Selector("Behaviour Selection", memory=False, children=[
+            declaration_branch(search, params, namespace), InfotaxisStep(search, params, namespace=namespace)]),
+    ])
+    return py_trees.composites.Selector("Infotaxis", memory=False, children=[
+        plume_search_branch(search, params, namespace),
+        reactive_branch("Infotaxis OSL", search, params, deliberative, on_onset=False, on_loss=False,
+                        namespace=namespace),
+    ])

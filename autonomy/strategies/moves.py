@@ -1,0 +1,124 @@
+"""The geometry of every move the strategies make, as pure functions of numbers.
+
+Angles are ENU radians (0: east, counter-clockwise positive); positions are local metres.
+The upflow direction is the measured flow direction (where the water goes) plus pi. A
+positive ``sign`` turns to the left of a heading (counter-clockwise).
+"""
+
+from __future__ import annotations
+
+import math
+
+from autonomy.config import StrategyParams
+
+Point = tuple[float, float]
+
+
+def leg(start: Point, heading_rad: float, length_m: float) -> Point:
+    """The point ``length_m`` from ``start`` along ``heading_rad``."""
+    return (start[0] + length_m * math.cos(heading_rad), start[1] + length_m * math.sin(heading_rad))
+
+
+def distance_m(a: Point, b: Point) -> float:
+    return math.hypot(b[0] - a[0], b[1] - a[1])
+
+
+def upflow_rad(flow_direction_rad: float) -> float:
+    """The direction the water comes from."""
+    return flow_direction_rad + math.pi
+
+
+def wrap_rad(angle: float) -> float:
+    """``angle`` wrapped into (-pi, pi]."""
+    wrapped = math.remainder(angle, 2 * math.pi)
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+def clamp_step(length_m: float, params: StrategyParams) -> float:
+    """A step length limited to [min_step_m, max_step_m]; NaN (an undefined length) becomes the minimum."""
+    if not math.isfinite(length_m):
+        return params.min_step_m if math.isnan(length_m) else params.max_step_m
+    return min(max(length_m, params.min_step_m), params.max_step_m)
+
+
+def source_angle_rad(position: Point, estimate: Point, flow_direction_rad: float) -> float:
+    """alpha_e, the direction from the agent to the estimated source (upflow when they coincide)."""
+    dx, dy = estimate[0] - position[0], estimate[1] - position[1]
+    if math.hypot(dx, dy) < 1e-9:
+        return upflow_rad(flow_direction_rad)
+    return math.atan2(dy, dx)
+
+
+def side_of(position: Point, heading_rad: float, point: Point) -> int:
+    """+1 if ``point`` lies to the left of the line through ``position`` along ``heading_rad``, else -1."""
+    cross = math.cos(heading_rad) * (point[1] - position[1]) - math.sin(heading_rad) * (point[0] - position[0])
+    return 1 if cross >= 0 else -1
+
+
+def source_directed_step_m(position: Point, estimate: Point, plume_width_m: float, params: StrategyParams) -> float:
+    """|v_e|: ``source_step_sigmas`` times the estimated plume width sigma_y, clamped, and not past the
+    estimate by more than the minimum step (so that the agent arrives at the estimate)."""
+    length = clamp_step(params.source_step_sigmas * plume_width_m, params)
+    return min(length, max(distance_m(position, estimate), params.min_step_m))
+
+
+def source_directed_goal(position: Point, estimate: Point, plume_width_m: float, flow_direction_rad: float,
+                         params: StrategyParams) -> tuple[Point, float, float]:
+    """v_e = l_e (cos alpha_e, sin alpha_e): the goal, l_e and alpha_e."""
+    angle = source_angle_rad(position, estimate, flow_direction_rad)
+    length = source_directed_step_m(position, estimate, plume_width_m, params)
+    return leg(position, angle, length), length, angle
+
+
+def crossflow_goal(position: Point, estimate: Point, far_edge_distance_m: float, sign: int,
+                   flow_direction_rad: float, params: StrategyParams) -> tuple[Point, float, float]:
+    """v_x = l_x (cos alpha_x, sin alpha_x), alpha_x = alpha_e + sign * gamma, l_x the distance to the
+    farther estimated plume boundary (clamped): the goal, l_x and alpha_x."""
+    if sign not in (-1, 1):
+        raise ValueError(f"sign must be +1 or -1, got {sign!r}")
+    gamma = math.radians(params.crossflow_angle_deg)
+    angle = wrap_rad(source_angle_rad(position, estimate, flow_direction_rad) + sign * gamma)
+    length = clamp_step(far_edge_distance_m, params)
+    return leg(position, angle, length), length, angle
+
+
+def fast_cognitive_goal(position: Point, estimate: Point, plume_width_m: float, far_edge_distance_m: float,
+                        sign: int, alpha: float, flow_direction_rad: float,
+                        params: StrategyParams) -> tuple[Point, float, float]:
+    """v_t = (1 - alpha) v_e + alpha v_x with alpha clipped to [0, 1]; a resultant shorter than the
+    minimum step is stretched to it. Returns the goal, |v_t| and its angle."""
+    alpha = min(max(alpha, 0.0), 1.0)
+    (ex, ey), _, _ = source_directed_goal(position, estimate, plume_width_m, flow_direction_rad, params)
+    (cx, cy), _, _ = crossflow_goal(position, estimate, far_edge_distance_m, sign, flow_direction_rad, params)
+    vx = (1 - alpha) * (ex - position[0]) + alpha * (cx - position[0])
+    vy = (1 - alpha) * (ey - position[1]) + alpha * (cy - position[1])
+    length = math.hypot(vx, vy)
+    angle = math.atan2(vy, vx) if length > 1e-9 else source_angle_rad(position, estimate, flow_direction_rad)
+    length = clamp_step(length, params)
+    return leg(position, angle, length), length, angle
+
+
+def ellipse_waypoints(centre: Point, r_along_m: float, r_across_m: float, flow_direction_rad: float,
+                      n_points: int, start: Point) -> tuple[Point, ...]:
+    """A closed ellipse around ``centre`` with its ``r_along_m`` axis along the flow, flown
+    counter-clockwise from the point nearest ``start``: ``n_points + 1`` waypoints, the last equal
+    to the first."""
+    if n_points < 3:
+        raise ValueError(f"an ellipse needs at least 3 points, got {n_points}")
+    c, s = math.cos(flow_direction_rad), math.sin(flow_direction_rad)
+
+    def point(phi: float) -> Point:
+        a, b = r_along_m * math.cos(phi), r_across_m * math.sin(phi)
+        return (centre[0] + a * c - b * s, centre[1] + a * s + b * c)
+
+    phases = [2 * math.pi * k / n_points for k in range(n_points)]
+    first = min(range(n_points), key=lambda k: distance_m(point(phases[k]), start))
+    return tuple(point(phases[(first + k) % n_points]) for k in range(n_points + 1))
+
+
+def path_length_m(start: Point, waypoints: tuple[Point, ...]) -> float:
+    total, here = 0.0, start
+    for p in waypoints:
+        total += distance_m(here, p)
+        here = p
+    return total

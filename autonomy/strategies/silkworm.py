@@ -1,0 +1,109 @@
+"""Silkworm-Moth (Ishida et al., the paper's section 3.1): surge upflow on every detection onset (and
+again at the end of a surge while still detecting), cast crossflow when contact is lost, then a
+widening square spiral to reacquire. Fixed parameters from the scenario: surge length l_s, cast
+angle alpha_c from upflow and cast length l_c, the number of cast legs and the spiral growth.
+No belief is needed (if one is given, Sensing still updates it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import py_trees
+
+from autonomy.config import SearchParams, StrategyParams
+from autonomy.strategies import moves
+from autonomy.strategies.behaviours import (
+    Condition,
+    Decide,
+    Move,
+    OdourDetected,
+    plume_search_branch,
+    reactive_branch,
+)
+from autonomy.strategies.records import Behaviour
+
+MOTH_KEYS = ("moth/casts", "moth/spiral_legs")
+
+
+class SurgeUpflow(Decide):
+    """l_s straight upflow; restarts the cast and spiral counts."""
+
+    behaviour = Behaviour.SURGE
+    WRITES = (*Decide.WRITES, *MOTH_KEYS)
+
+    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
+        super().__init__("Surge Upflow", search, params, namespace=namespace)
+
+    def decide(self) -> Move:
+        for key in MOTH_KEYS:
+            self.bb.set(key, 0)
+        heading = moves.upflow_rad(self.search.flow_direction_rad)
+        goal = moves.leg(self.helm.position_m(), heading, self.params.surge_length_m)
+        return Move((goal,), {"length_m": self.params.surge_length_m, "angle_rad": heading})
+
+
+class CastsLeft(Condition):
+    READS = ("moth/casts",)
+
+    def __init__(self, params: StrategyParams, *, namespace: str) -> None:
+        super().__init__("Casts Left?", namespace=namespace)
+        self.cast_legs = params.cast_legs
+
+    def check(self) -> bool:
+        return self.bb.get("moth/casts") < self.cast_legs
+
+
+class CastCrossflow(Decide):
+    """Legs at +-alpha_c from upflow, alternating, l_c long (the first one half as long, so that the cast
+    is centred on where contact was lost)."""
+
+    behaviour = Behaviour.CAST
+    READS = (*Decide.READS, "moth/casts")
+    WRITES = (*Decide.WRITES, "moth/casts")
+
+    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
+        super().__init__("Cast Crossflow", search, params, namespace=namespace)
+
+    def decide(self) -> Move:
+        k = self.bb.get("moth/casts")
+        self.bb.set("moth/casts", k + 1)
+        sign = 1 if k % 2 == 0 else -1
+        length = self.params.cast_length_m / 2 if k == 0 else self.params.cast_length_m
+        heading = moves.upflow_rad(self.search.flow_direction_rad) + sign * math.radians(self.params.cast_angle_deg)
+        goal = moves.leg(self.helm.position_m(), heading, length)
+        return Move((goal,), {"leg": k, "sign": sign, "length_m": length, "angle_rad": heading})
+
+
+class SpiralLeg(Decide):
+    """A square spiral starting upflow and turning left, each pair of legs ``spiral_step_m`` longer."""
+
+    behaviour = Behaviour.SPIRAL
+    READS = (*Decide.READS, "moth/spiral_legs")
+    WRITES = (*Decide.WRITES, "moth/spiral_legs")
+
+    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
+        super().__init__("Spiral Leg", search, params, namespace=namespace)
+
+    def decide(self) -> Move:
+        k = self.bb.get("moth/spiral_legs")
+        self.bb.set("moth/spiral_legs", k + 1)
+        heading = moves.upflow_rad(self.search.flow_direction_rad) + k * math.pi / 2
+        length = self.params.spiral_step_m * (k // 2 + 1)
+        goal = moves.leg(self.helm.position_m(), heading, length)
+        return Move((goal,), {"leg": k, "length_m": length, "angle_rad": heading})
+
+
+def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py_trees.behaviour.Behaviour:
+    behaviours = py_trees.composites.Selector("Moth Behaviours", memory=False, children=[
+        py_trees.composites.Sequence("Surge", memory=False, children=[
+            OdourDetected(namespace=namespace), SurgeUpflow(search, params, namespace=namespace)]),
+        py_trees.composites.Sequence("Cast", memory=False, children=[
+            CastsLeft(params, namespace=namespace), CastCrossflow(search, params, namespace=namespace)]),
+        SpiralLeg(search, params, namespace=namespace),
+    ])
+    return py_trees.composites.Selector("Silkworm-Moth", memory=False, children=[
+        plume_search_branch(search, params, namespace),
+        reactive_branch("Silkworm-Moth OSL", search, params, behaviours, on_onset=True, on_loss=False,
+                        namespace=namespace),
+    ])
