@@ -466,6 +466,30 @@ class Decide(OslBehaviour):
         return self.bb.get("state/parameters")
 
 
+class DeriveParameters(OslBehaviour):
+    """The deliberative branch's first step: the belief summary at the agent (kept for the decision
+    record) and the parameters the decisions use."""
+
+    WRITES = ("state/summary", "state/parameters")
+    PORTS = ("helm", "belief")
+
+    def __init__(self, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Belief-Derived Parameters", namespace=namespace)
+
+    def update(self) -> Status:
+        from autonomy.belief import metrics
+
+        x, y = self.helm.position_m()
+        summary = metrics.summary(self.belief, x, y)
+        self.bb.set("state/summary", summary)
+        self.bb.set("state/parameters", parameters_from_summary(summary))
+        return Status.SUCCESS
+
+
+def parameters_from_summary(summary: Any) -> BeliefParameters:
+    raise NotImplementedError
+
+
 # --------------------------------------------------------------------------- supporting behaviours
 
 

@@ -21,7 +21,6 @@ import numpy as np
 import py_trees
 from numba import njit
 
-from autonomy.belief import gaussian_plume
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import moves
 from autonomy.strategies.behaviours import (
@@ -106,6 +105,8 @@ class InfotaxisStep(Decide):
         self.edges = outcome_edges(search, params.infotaxis_outcomes)
 
     def decide(self) -> Move:
+        from autonomy.belief import gaussian_plume
+
         b = self.belief
         particles, weights = b.particles, b.weights
         cells, n_cells = source_cells(particles[:, :2], self.params.infotaxis_cell_m)

@@ -1,0 +1,118 @@
+"""Test doubles for the strategy tests: a kinematic point agent, a scripted sensor and a blackboard
+holding a mission's initial state."""
+
+from __future__ import annotations
+
+import math
+
+import py_trees
+from py_trees.common import Access
+
+from autonomy.ports import Sample
+from autonomy.strategies.behaviours import KEYS, NAMESPACE, Helm
+from autonomy.strategies.records import DecisionRecord
+
+
+class KinematicAgent:
+    """A point moving straight to its goal at ``speed_mps`` when stepped; implements the Vehicle port
+    and logs every command."""
+
+    def __init__(self, x_m: float = 0.0, y_m: float = 0.0, *, speed_mps: float = 0.5, time_s: float = 0.0) -> None:
+        self.x, self.y = float(x_m), float(y_m)
+        self.speed_mps = speed_mps
+        self.t = float(time_s)
+        self.goal: tuple[float, float] | None = None
+        self.heading = 0.0
+        self.commands: list[tuple] = []
+        self.travelled_m = 0.0
+
+    @property
+    def time_s(self) -> float:
+        return self.t
+
+    def position_m(self) -> tuple[float, float]:
+        return (self.x, self.y)
+
+    def heading_rad(self) -> float:
+        return self.heading
+
+    def goto(self, x_m: float, y_m: float) -> None:
+        self.commands.append(("goto", x_m, y_m, self.t))
+        self.goal = (x_m, y_m)
+
+    def goal_reached(self) -> bool:
+        return self.goal is None or (self.x, self.y) == self.goal
+
+    def hold(self) -> None:
+        self.commands.append(("hold", self.t))
+        self.goal = None
+
+    def step(self, dt_s: float) -> None:
+        self.t += dt_s
+        if self.goal is None:
+            return
+        dx, dy = self.goal[0] - self.x, self.goal[1] - self.y
+        d = math.hypot(dx, dy)
+        reach = self.speed_mps * dt_s
+        if d <= reach:
+            self.x, self.y = self.goal
+            self.travelled_m += d
+        else:
+            self.heading = math.atan2(dy, dx)
+            self.x += reach * dx / d
+            self.y += reach * dy / d
+            self.travelled_m += reach
+
+    def teleport(self, x_m: float, y_m: float) -> None:
+        self.x, self.y = float(x_m), float(y_m)
+
+
+class ScriptedSensor:
+    """Returns whatever sample was last pushed."""
+
+    def __init__(self) -> None:
+        self.sample: Sample | None = None
+
+    def push(self, time_s: float, concentration_gpm3: float) -> None:
+        self.sample = Sample(time_s, concentration_gpm3)
+
+    def latest(self) -> Sample | None:
+        return self.sample
+
+
+class RecordingBelief:
+    """Records the readings it is given (for the Sensing tests)."""
+
+    def __init__(self) -> None:
+        self.readings: list[tuple[float, float, float]] = []
+
+    def update(self, x_m: float, y_m: float, concentration_gpm3: float) -> bool:
+        self.readings.append((x_m, y_m, concentration_gpm3))
+        return math.isfinite(concentration_gpm3) and concentration_gpm3 >= 0
+
+
+def mission_board(started_s: float = 0.0, namespace: str = NAMESPACE) -> py_trees.blackboard.Client:
+    """A blackboard client with write access to every mission key, set to its initial value."""
+    board = py_trees.blackboard.Client(name="test board", namespace=namespace)
+    for key, (_, initial) in KEYS.items():
+        board.register_key(key, access=Access.WRITE)
+        board.set(key, initial())
+    board.set("state/started_s", started_s)
+    return board
+
+
+class FakeClock:
+    """A processor clock that advances by ``step`` at every reading."""
+
+    def __init__(self, step: float = 0.001) -> None:
+        self.now, self.step = 0.0, step
+
+    def __call__(self) -> float:
+        self.now += self.step
+        return self.now
+
+
+def ports(agent: KinematicAgent, sensor: ScriptedSensor | None = None, **extra) -> dict:
+    """The setup() keyword arguments of a behaviour under test."""
+    return {"helm": Helm(agent), "sensor": sensor or ScriptedSensor(), "record": DecisionRecord(),
+            "cpu_clock": FakeClock(), **extra}

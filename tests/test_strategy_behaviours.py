@@ -1,0 +1,357 @@
+"""The shared behaviours, one at a time, on crafted blackboard states and readings."""
+
+from __future__ import annotations
+
+import math
+
+import py_trees
+import pytest
+from py_trees.common import Status
+from strategy_support import KinematicAgent, RecordingBelief, ScriptedSensor, mission_board, ports
+
+from autonomy.config import SearchParams, StrategyParams
+from autonomy.strategies import behaviours as bh
+from autonomy.strategies.records import Behaviour, Trigger
+
+SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
+PARAMS = StrategyParams()
+
+
+@pytest.fixture(autouse=True)
+def clean_blackboard():
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+
+
+def ready(node, agent, sensor=None, **extra):
+    kw = ports(agent, sensor, **extra)
+    node.setup(**kw)
+    return kw
+
+
+def plan(decision=0, waypoints=((10.0, 0.0),), *, detected=False, onsets=0, preemptible=True, deadline_s=1e9,
+         behaviour=Behaviour.CROSSFLOW):
+    return bh.Plan(decision=decision, behaviour=behaviour, waypoints_m=waypoints, issued_s=0.0,
+                   deadline_s=deadline_s, detected=detected, onsets=onsets, preemptible=preemptible)
+
+
+# --------------------------------------------------------------------------- helm
+
+
+def test_helm_drops_a_cancel_followed_by_a_goal_in_the_same_tick():
+    agent = KinematicAgent()
+    helm = bh.Helm(agent)
+    helm.goto((5.0, 0.0))
+    helm.cancel()
+    helm.goto((0.0, 5.0))
+    helm.end_tick()
+    assert agent.commands == [("goto", 5.0, 0.0, 0.0), ("goto", 0.0, 5.0, 0.0)]
+
+
+def test_helm_holds_at_the_end_of_a_tick_with_a_cancel_and_skips_repeated_goals():
+    agent = KinematicAgent()
+    helm = bh.Helm(agent)
+    helm.goto((5.0, 0.0))
+    helm.goto((5.0, 0.0))
+    helm.end_tick()
+    helm.cancel()
+    assert agent.commands == [("goto", 5.0, 0.0, 0.0)]
+    helm.end_tick()
+    assert agent.commands[-1] == ("hold", 0.0)
+    assert not helm.goal_reached()  # no goal of ours
+    helm.cancel()
+    helm.end_tick()
+    assert len(agent.commands) == 2  # nothing to cancel
+
+
+def test_a_behaviour_without_its_ports_is_refused():
+    with pytest.raises(ValueError, match=r"Sensing .* needs setup\(sensor=...\)"):
+        bh.Sensing(PARAMS).setup(helm=bh.Helm(KinematicAgent()))
+
+
+# --------------------------------------------------------------------------- sensing
+
+
+def test_sensing_consumes_each_sample_once_and_updates_the_belief_at_the_agent():
+    board = mission_board()
+    agent, sensor, belief = KinematicAgent(3.0, 4.0), ScriptedSensor(), RecordingBelief()
+    a, b = bh.Sensing(PARAMS), bh.Sensing(PARAMS)
+    kw = ready(a, agent, sensor, belief=belief)
+    b.setup(**kw)
+    a.tick_once()
+    assert a.status == Status.SUCCESS and board.get("state/sample") is None and belief.readings == []
+    sensor.push(0.5, 2.5)
+    a.tick_once()
+    b.tick_once()
+    a.tick_once()
+    assert belief.readings == [(3.0, 4.0, 2.5)]
+    assert board.get("state/sample").concentration_gpm3 == 2.5
+
+
+def test_sensing_fails_when_the_sensor_goes_quiet_on_the_mission_clock():
+    board = mission_board(started_s=0.0)
+    agent, sensor = KinematicAgent(), ScriptedSensor()
+    node = bh.Sensing(PARAMS)
+    ready(node, agent, sensor)
+    agent.t = PARAMS.sensor_timeout_s
+    node.tick_once()
+    assert node.status == Status.SUCCESS
+    sensor.push(agent.t, 0.0)
+    agent.t += PARAMS.sensor_timeout_s + 0.1
+    node.tick_once()
+    assert node.status == Status.FAILURE
+    assert "no new conductivity sample for 10.1 s" in board.get("state/failure")
+
+
+def test_evaluating_odour_state_thresholds_counts_onsets_and_remembers_detections():
+    board = mission_board()
+    agent, sensor = KinematicAgent(1.0, 2.0), ScriptedSensor()
+    sense, evaluate = bh.Sensing(PARAMS), bh.EvaluatingOdourState(SEARCH)
+    kw = ready(sense, agent, sensor)
+    evaluate.setup(**kw)
+    readings = [0.2, 1.0, 3.0, math.nan, 0.5, 2.0, 2.0]
+    states = []
+    for i, c in enumerate(readings):
+        sensor.push(0.5 * (i + 1), c)
+        agent.teleport(float(i), 0.0)
+        sense.tick_once()
+        evaluate.tick_once()
+        evaluate.tick_once()  # the same sample twice changes nothing
+        states.append(board.get("state/detected"))
+    assert states == [False, True, True, True, False, True, True]  # NaN keeps the state
+    assert board.get("state/onsets") == 2
+    assert board.get("state/plume_found")
+    memory = board.get("state/memory")
+    assert [c.concentration_gpm3 for c in memory] == [1.0, 3.0, 2.0, 2.0]
+    assert memory[0].position_m == (1.0, 0.0) and memory[0].time_s == 1.0
+    assert board.get("state/concentration_gpm3") == 2.0
+
+
+# --------------------------------------------------------------------------- triggers
+
+
+def due_after(node, board):
+    node.tick_once()
+    due = board.get("state/due")
+    return None if due is None else due.trigger
+
+
+def test_triggers_start_arrival_and_timeout():
+    board = mission_board()
+    agent = KinematicAgent()
+    node = bh.NoDecisionDue(on_onset=True, on_loss=True)
+    kw = ready(node, agent)
+    assert due_after(node, board) is Trigger.START and node.status == Status.FAILURE
+    board.set("plan", plan(waypoints=((10.0, 0.0), (10.0, 10.0)), deadline_s=100.0))
+    kw["helm"].goto((10.0, 0.0))
+    assert due_after(node, board) is None and node.status == Status.SUCCESS
+    agent.teleport(10.0, 0.0)
+    assert due_after(node, board) is None  # an intermediate waypoint is not the end of the plan
+    board.set("plan_waypoint", 1)
+    kw["helm"].goto((10.0, 10.0))
+    assert due_after(node, board) is None
+    agent.teleport(10.0, 10.0)
+    assert due_after(node, board) is Trigger.ARRIVAL
+    agent.teleport(0.0, 0.0)
+    agent.t = 100.5
+    assert due_after(node, board) is Trigger.TIMEOUT
+
+
+@pytest.mark.parametrize(("on_onset", "on_loss", "expected_onset", "expected_loss"),
+                         [(True, True, Trigger.DETECTION, Trigger.DETECTION), (True, False, Trigger.DETECTION, None),
+                          (False, False, None, None)])
+def test_detection_changes_preempt_according_to_the_strategy(on_onset, on_loss, expected_onset, expected_loss):
+    board = mission_board()
+    node = bh.NoDecisionDue(on_onset=on_onset, on_loss=on_loss)
+    kw = ready(node, KinematicAgent())
+    kw["helm"].goto((10.0, 0.0))
+    board.set("plan", plan(detected=False, onsets=0))
+    board.set("state/onsets", 1)
+    board.set("state/detected", True)
+    assert due_after(node, board) is expected_onset
+    board.set("plan", plan(detected=True, onsets=1))
+    board.set("state/detected", False)
+    assert due_after(node, board) is expected_loss
+    board.set("plan", plan(detected=True, onsets=1, preemptible=False))
+    assert due_after(node, board) is None
+
+
+# --------------------------------------------------------------------------- moving
+
+
+def test_moving_follows_waypoints_and_switches_to_a_new_plan_at_once():
+    board = mission_board()
+    agent = KinematicAgent()
+    node = bh.Moving()
+    kw = ready(node, agent)
+    node.tick_once()
+    assert node.status == Status.RUNNING and agent.commands == []
+    board.set("plan", plan(0, ((4.0, 0.0), (4.0, 4.0))))
+    node.tick_once()
+    assert agent.goal == (4.0, 0.0)
+    agent.teleport(4.0, 0.0)
+    node.tick_once()
+    assert agent.goal == (4.0, 4.0) and board.get("plan_waypoint") == 1
+    board.set("plan", plan(1, ((-3.0, 0.0),)))
+    node.tick_once()
+    assert agent.goal == (-3.0, 0.0) and board.get("plan_waypoint") == 0
+    board.set("state/declared", (1.0, 1.0))
+    node.tick_once()
+    kw["helm"].end_tick()
+    assert node.status == Status.SUCCESS and agent.commands[-1][0] == "hold"
+
+
+def test_moving_cancels_its_goal_when_interrupted():
+    board = mission_board()
+    agent = KinematicAgent()
+    node = bh.Moving()
+    kw = ready(node, agent)
+    board.set("plan", plan(0, ((4.0, 0.0),)))
+    node.tick_once()
+    node.stop(Status.INVALID)
+    kw["helm"].end_tick()
+    assert agent.commands[-1][0] == "hold"
+
+
+# --------------------------------------------------------------------------- plume search
+
+
+def test_zigzag_upflow_legs_alternate_about_upflow_and_are_recorded():
+    board = mission_board()
+    agent = KinematicAgent(60.0, 0.0)
+    node = bh.ZigZagUpflow(SEARCH, PARAMS)
+    kw = ready(node, agent)
+    board.set("state/concentration_gpm3", 0.3)
+    goals = []
+    for _ in range(4):
+        node.tick_once()
+        goals.append(agent.goal)
+        agent.teleport(*agent.goal)
+    node.tick_once()
+    half, full, a = PARAMS.zigzag_leg_m / 2, PARAMS.zigzag_leg_m, math.radians(PARAMS.zigzag_angle_deg)
+    expected = [(60 + half * math.cos(a), half * math.sin(a))]
+    for k in range(1, 4):
+        x, y = expected[-1]
+        s = -1 if k % 2 else 1
+        expected.append((x + full * math.cos(a), y + s * full * math.sin(a)))
+    assert goals == [pytest.approx(g) for g in expected]
+    record = kw["record"]
+    assert [d.behaviour for d in record] == [Behaviour.PLUME_SEARCH] * 5
+    assert [d.trigger for d in record][:2] == [Trigger.START, Trigger.ARRIVAL]
+    assert record[0].concentration_gpm3 == 0.3 and record[0].compute_s > 0
+    node.stop(Status.INVALID)
+    kw["helm"].end_tick()
+    assert agent.commands[-1][0] == "hold"
+
+
+def test_zigzag_leg_is_abandoned_when_its_time_budget_is_spent():
+    mission_board()
+    agent = KinematicAgent(0.0, 0.0)
+    node = bh.ZigZagUpflow(SEARCH, PARAMS)
+    kw = ready(node, agent)
+    node.tick_once()
+    budget = bh.time_budget_s((0.0, 0.0), (agent.goal,), SEARCH, PARAMS)
+    assert budget == pytest.approx(3 * 10.0 / 0.5 + 10.0)
+    agent.t = budget + 0.1
+    node.tick_once()
+    assert kw["record"][-1].trigger is Trigger.TIMEOUT
+
+
+# --------------------------------------------------------------------------- supporting behaviours
+
+
+def crafted(estimate=(100.0, 0.0), u=3.0, std=(1.5, 0.5), width=1.0, far_edge=(95.0, 4.0), far_d=4.0):
+    return bh.BeliefParameters(estimate_m=estimate, uncertainty_m=u, source_std_m=std, plume_width_m=width,
+                               far_edge_m=far_edge, far_edge_distance_m=far_d)
+
+
+def decide_with(node, board, agent, trigger=Trigger.ARRIVAL, **extra):
+    kw = ready(node, agent, **extra)
+    board.set("state/due", bh.Due(trigger, kw["cpu_clock"]()))
+    node.tick_once()
+    return kw
+
+
+@pytest.mark.parametrize(("position", "u", "expected"),
+                         [((99.0, 1.0), 3.0, True), ((99.0, 1.0), 6.0, False), ((97.0, 0.0), 3.0, False)])
+def test_declaration_conditions(position, u, expected):
+    board = mission_board()
+    board.set("state/parameters", crafted(u=u))
+    node = bh.DeclarationConditions(SEARCH)
+    ready(node, KinematicAgent(*position))
+    node.tick_once()
+    assert (node.status == Status.SUCCESS) is expected
+
+
+def test_declaration_ellipse_is_aligned_with_the_flow_scaled_by_the_std_and_not_preemptible():
+    board = mission_board()
+    board.set("state/parameters", crafted(std=(1.5, 0.2)))
+    node = bh.DeclarationEllipse(SEARCH, PARAMS)
+    kw = decide_with(node, board, KinematicAgent(99.0, 0.0))
+    d = kw["record"][-1]
+    assert d.behaviour is Behaviour.DECLARATION
+    assert d.detail["r_along_m"] == pytest.approx(3.0)  # 2 x std_x: the flow runs along x
+    assert d.detail["r_across_m"] == pytest.approx(PARAMS.ellipse_min_radius_m)  # 2 x 0.2 < the minimum
+    assert len(d.waypoints_m) == PARAMS.ellipse_points + 1
+    nearest = min(d.waypoints_m, key=lambda w: math.hypot(w[0] - 99.0, w[1]))
+    assert d.waypoints_m[0] == nearest and d.waypoints_m[0][0] < 99.0  # starts on the agent's side
+    p = board.get("plan")
+    assert not p.preemptible and p.behaviour is Behaviour.DECLARATION and p.waypoints_m == d.waypoints_m
+
+
+def test_declare_source_after_the_ellipse():
+    board = mission_board()
+    board.set("state/parameters", crafted(estimate=(101.0, 0.5), u=2.0))
+    board.set("plan", plan(behaviour=Behaviour.DECLARATION, preemptible=False))
+    tree = bh.declaration_branch(SEARCH, PARAMS, bh.NAMESPACE)
+    agent = KinematicAgent(99.0, 0.0)
+    kw = ports(agent)
+    for node in tree.iterate():
+        node.setup(**kw)
+    board.set("state/due", bh.Due(Trigger.ARRIVAL, 0.0))
+    tree.tick_once()
+    assert tree.status == Status.SUCCESS
+    assert board.get("state/declared") == (101.0, 0.5)
+    assert kw["record"].declaration.source_m == (101.0, 0.5)
+    assert kw["record"].declaration.uncertainty_m == 2.0
+    assert len(kw["record"]) == 0  # declaring is not a movement decision
+
+
+def test_recovery_returns_to_the_strongest_unvisited_contact_farther_than_theta2():
+    board = mission_board()
+    board.set("state/parameters", crafted(estimate=(100.0, 0.0), u=8.0))
+    board.set("state/memory", [bh.Contact(1.0, (80.0, 1.0), 2.0), bh.Contact(2.0, (90.0, -1.0), 6.0),
+                               bh.Contact(3.0, (100.5, 0.0), 9.0), bh.Contact(4.0, (85.0, 0.0), 4.0)])
+    agent = KinematicAgent(100.0, 1.0)
+    cond = bh.RecoveryConditions(SEARCH)
+    ready(cond, agent)
+    cond.tick_once()
+    assert cond.status == Status.SUCCESS
+    node = bh.ReturnToContact(SEARCH, PARAMS)
+    kw = decide_with(node, board, agent)
+    assert kw["record"][-1].goal_m == (90.0, -1.0)  # 9.0 is within theta_2 of the agent
+    assert board.get("state/revisited") == {1}
+    node.tick_once()
+    assert kw["record"][-1].goal_m == (85.0, 0.0)
+    node.tick_once()
+    node.tick_once()
+    assert node.status == Status.FAILURE  # memory exhausted: the selector falls through
+
+
+@pytest.mark.parametrize(("position", "u"), [((100.0, 1.0), 3.0), ((95.0, 0.0), 8.0)])
+def test_recovery_conditions_need_proximity_and_high_uncertainty(position, u):
+    board = mission_board()
+    board.set("state/parameters", crafted(u=u))
+    board.set("state/memory", [bh.Contact(1.0, (80.0, 1.0), 2.0)])
+    cond = bh.RecoveryConditions(SEARCH)
+    ready(cond, KinematicAgent(*position))
+    cond.tick_once()
+    assert cond.status == Status.FAILURE
+
+
+def test_first_crossflow_turns_towards_the_far_edge_then_alternates():
+    p = crafted(estimate=(100.0, 0.0), far_edge=(90.0, -6.0))
+    assert bh.next_crossflow_sign(0, (90.0, 0.0), p, math.pi) == -1  # the far edge is to the right (south)
+    assert bh.next_crossflow_sign(-1, (90.0, 0.0), p, math.pi) == 1
+    assert bh.next_crossflow_sign(1, (90.0, 0.0), p, math.pi) == -1
