@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
+import py_trees
 from rich.console import Console
 from rich.table import Table
 
@@ -46,6 +48,21 @@ def _scenarios_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tree(args: argparse.Namespace) -> int:
+    from autonomy.strategies import create_tree
+    from scenarios import tree_picture
+
+    scenario = catalog.load_scenario(args.scenario, args.scenario_dir)
+    tree = create_tree(args.strategy, scenario.search, scenario.strategy)
+    print(py_trees.display.ascii_tree(tree.root))
+    out = Path(args.out or f"tree-{args.strategy}.png")
+    picture = tree_picture.draw_tree(tree.root, out, title=f"{tree.root.name} ({scenario.id})")
+    dot = picture.with_suffix(".dot")
+    dot.write_text(tree_picture.dot_text(tree.root), encoding="utf-8")
+    print(f"wrote {picture} and {dot}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="osl", description="Odour source localisation with an autonomous surface vehicle: "
@@ -61,6 +78,14 @@ def build_parser() -> argparse.ArgumentParser:
     show = scen_sub.add_parser("show", help="print every parameter of a scenario, with units")
     show.add_argument("scenario", help="name (s3), versioned id (s3-v1) or path to a TOML file")
     show.set_defaults(handler=_scenarios_show)
+
+    from autonomy.strategies import STRATEGIES
+
+    tree = sub.add_parser("tree", help="print a strategy's behaviour tree and draw it (PNG and .dot)")
+    tree.add_argument("--strategy", choices=sorted(STRATEGIES), default="hybrid")
+    tree.add_argument("--scenario", default="s3", help="scenario whose parameters configure the tree (default s3)")
+    tree.add_argument("--out", metavar="PNG", help="picture path (default tree-STRATEGY.png); the .dot goes beside it")
+    tree.set_defaults(handler=_tree)
     return parser
 
 

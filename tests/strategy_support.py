@@ -116,3 +116,62 @@ def ports(agent: KinematicAgent, sensor: ScriptedSensor | None = None, **extra) 
     """The setup() keyword arguments of a behaviour under test."""
     return {"helm": Helm(agent), "sensor": sensor or ScriptedSensor(), "record": DecisionRecord(),
             "cpu_clock": FakeClock(), **extra}
+
+
+class StaticPlume:
+    """A steady Gaussian plume from a surface point source with a surface sensor (the test world):
+    C = Q / (2 pi d sqrt(D_y D_z)) exp(-u r^2 / (4 D_y d)) at downflow distance d > 0, crossflow offset r."""
+
+    def __init__(self, source_m=(140.0, 0.0), q_gps=20.0, dy_m2ps=0.05, dz_m2ps=0.05, flow_speed_mps=1.0,
+                 flow_direction_rad=math.pi) -> None:
+        self.source_m, self.q, self.dy, self.dz = source_m, q_gps, dy_m2ps, dz_m2ps
+        self.u, self.phi = flow_speed_mps, flow_direction_rad
+
+    def concentration(self, x_m: float, y_m: float) -> float:
+        ex, ey = x_m - self.source_m[0], y_m - self.source_m[1]
+        d = ex * math.cos(self.phi) + ey * math.sin(self.phi)
+        r = -ex * math.sin(self.phi) + ey * math.cos(self.phi)
+        if d <= 0:
+            return 0.0
+        return self.q / (2 * math.pi * d * math.sqrt(self.dy * self.dz)) * math.exp(-self.u * r * r / (4 * self.dy * d))
+
+
+class Outcome:
+    """How a scripted episode ended."""
+
+    def __init__(self, *, passed: bool, declared_error_m: float | None, time_s: float, travelled_m: float,
+                 closest_m: float) -> None:
+        self.passed, self.declared_error_m = passed, declared_error_m
+        self.time_s, self.travelled_m, self.closest_m = time_s, travelled_m, closest_m
+
+    def found(self, declaration_radius_m: float = 5.0) -> bool:
+        return self.passed or (self.declared_error_m is not None and self.declared_error_m <= declaration_radius_m)
+
+    def __repr__(self) -> str:
+        return (f"Outcome(passed={self.passed}, declared_error_m={self.declared_error_m}, time_s={self.time_s:.1f}, "
+                f"travelled_m={self.travelled_m:.1f}, closest_m={self.closest_m:.2f})")
+
+
+def run_episode(mission, agent: KinematicAgent, sensor: ScriptedSensor, plume: StaticPlume, *, rate_hz: float = 2.0,
+                substeps: int = 5, max_time_s: float = 1800.0, pass_radius_m: float = 2.0) -> Outcome:
+    """Sample, tick, move, until the source is passed over (within ``pass_radius_m``), declared, the
+    mission fails or ``max_time_s`` of mission time is spent."""
+    from autonomy.strategies import MissionStatus
+
+    dt = 1.0 / rate_hz / substeps
+    closest = math.inf
+    while agent.time_s < max_time_s:
+        sensor.push(agent.time_s, plume.concentration(*agent.position_m()))
+        if mission.tick() is not MissionStatus.RUNNING:
+            break
+        for _ in range(substeps):
+            agent.step(dt)
+            closest = min(closest, math.dist(agent.position_m(), plume.source_m))
+        if closest <= pass_radius_m:
+            break
+    passed = closest <= pass_radius_m
+    mission.stop()
+    declared = mission.declared_source_m
+    error = None if declared is None else math.dist(declared, plume.source_m)
+    return Outcome(passed=passed, declared_error_m=error, time_s=agent.time_s, travelled_m=agent.travelled_m,
+                   closest_m=closest)

@@ -163,7 +163,7 @@ class OslBehaviour(py_trees.behaviour.Behaviour):
     def __init__(self, name: str, *, namespace: str = NAMESPACE) -> None:
         super().__init__(name)
         self.bb = self.attach_blackboard_client(name=name, namespace=namespace)
-        for key in self.READS:
+        for key in set(self.READS) - set(self.WRITES):
             self.bb.register_key(key, access=Access.READ)
         for key in self.WRITES:
             self.bb.register_key(key, access=Access.WRITE)
