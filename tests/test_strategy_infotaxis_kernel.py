@@ -1,0 +1,82 @@
+"""The Infotaxis expected-entropy kernel against a plain numpy/scipy reference and analytic cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from autonomy.config import SearchParams
+from autonomy.strategies import infotaxis
+
+SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
+
+
+def expected_entropy_reference(conc, weights, found, cells, n_cells, edges, sigma):
+    bounds = np.concatenate([[-np.inf], edges, [np.inf]])
+    total = 0.0
+    for k in range(len(bounds) - 1):
+        p = norm.cdf((bounds[k + 1] - conc) / sigma) - norm.cdf((bounds[k] - conc) / sigma)
+        u = weights * (~found) * p
+        z = u.sum()
+        if z <= 0:
+            continue
+        mass = np.bincount(cells, weights=u, minlength=n_cells) / z
+        mass = mass[mass > 0]
+        total += z * -(mass * np.log(mass)).sum()
+    return total
+
+
+def random_case(rng, n=400):
+    xy = np.column_stack([rng.uniform(50, 200, n), rng.uniform(-15, 15, n)])
+    weights = rng.random(n) ** 3
+    weights /= weights.sum()
+    conc = rng.exponential(8.0, n) * (rng.random(n) < 0.6)
+    found = rng.random(n) < 0.05
+    return xy, weights, conc, found
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("n_outcomes", [2, 8])
+def test_kernel_matches_the_reference(seed, n_outcomes):
+    rng = np.random.default_rng(seed)
+    xy, weights, conc, found = random_case(rng)
+    cells, n_cells = infotaxis.source_cells(xy, 5.0)
+    edges = infotaxis.outcome_edges(SEARCH, n_outcomes)
+    got = infotaxis.expected_entropy(conc, weights, found, cells, n_cells, edges, SEARCH.sigma_m_gpm3)
+    want = expected_entropy_reference(conc, weights, found, cells, n_cells, edges, SEARCH.sigma_m_gpm3)
+    assert got == pytest.approx(want, rel=1e-10)
+
+
+def test_an_uninformative_reading_leaves_the_entropy_given_not_found():
+    rng = np.random.default_rng(3)
+    xy, weights, _, found = random_case(rng)
+    cells, n_cells = infotaxis.source_cells(xy, 5.0)
+    conc = np.full(len(weights), 4.0)  # every particle predicts the same reading
+    edges = infotaxis.outcome_edges(SEARCH, 8)
+    got = infotaxis.expected_entropy(conc, weights, found, cells, n_cells, edges, SEARCH.sigma_m_gpm3)
+    not_found = weights * ~found
+    p_found = weights[found].sum()
+    assert got == pytest.approx((1 - p_found) * infotaxis.entropy(not_found, cells, n_cells))
+
+
+def test_a_decisive_reading_removes_the_entropy():
+    xy = np.array([[60.0, 0.0], [61.0, 0.0], [100.0, 0.0], [101.0, 0.0]])
+    weights = np.full(4, 0.25)
+    cells, n_cells = infotaxis.source_cells(xy, 0.5)
+    assert n_cells == 4
+    edges = infotaxis.outcome_edges(SEARCH, 8)
+    conc = np.array([0.0, 20.0, 40.0, 60.0])  # 2 sigma_m apart: the bin tells the particle
+    got = infotaxis.expected_entropy(conc, weights, np.zeros(4, bool), cells, n_cells, edges, 0.01)
+    assert got == pytest.approx(0.0, abs=1e-9)
+    assert infotaxis.entropy(weights, cells, n_cells) == pytest.approx(np.log(4))
+    # finding the source is the end of uncertainty too
+    everything_found = infotaxis.expected_entropy(np.zeros(4), weights, np.ones(4, bool), cells, n_cells, edges, 1.0)
+    assert everything_found == 0.0
+
+
+def test_source_cells_are_compact():
+    xy = np.array([[0.0, 0.0], [0.4, 0.4], [3.0, 0.0], [0.0, 3.0], [3.2, 0.1]])
+    cells, n = infotaxis.source_cells(xy, 1.0)
+    assert n == 3
+    assert cells[0] == cells[1] and cells[2] == cells[4] and len({cells[0], cells[2], cells[3]}) == 3
