@@ -1,0 +1,104 @@
+"""Hybrid and Fast-Cognitive decision leaves on crafted belief-derived parameters."""
+
+from __future__ import annotations
+
+import math
+
+import py_trees
+import pytest
+from py_trees.common import Status
+from strategy_support import KinematicAgent, mission_board, ports
+
+from autonomy.config import SearchParams, StrategyParams
+from autonomy.strategies import behaviours as bh
+from autonomy.strategies import fast_cognitive, hybrid
+from autonomy.strategies.records import Behaviour, Trigger
+
+SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
+PARAMS = StrategyParams()
+GAMMA = math.radians(PARAMS.crossflow_angle_deg)
+
+
+@pytest.fixture(autouse=True)
+def clean_blackboard():
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+
+
+def crafted(estimate=(100.0, 2.0), u=8.0, width=1.5, far_edge=(90.0, -5.0), far_d=5.0):
+    return bh.BeliefParameters(estimate_m=estimate, uncertainty_m=u, source_std_m=(2.0, 1.0), plume_width_m=width,
+                               far_edge_m=far_edge, far_edge_distance_m=far_d)
+
+
+def decide(node, agent, board, parameters, *, detected=False):
+    kw = ports(agent)
+    for n in node.iterate():
+        n.setup(**kw)
+    board.set("state/parameters", parameters)
+    board.set("state/detected", detected)
+    board.set("state/due", bh.Due(Trigger.DETECTION, kw["cpu_clock"]()))
+    node.tick_once()
+    assert node.status == Status.SUCCESS
+    return kw["record"][-1]
+
+
+def heading_and_length(d):
+    (x0, y0), (x1, y1) = d.position_m, d.goal_m
+    return math.atan2(y1 - y0, x1 - x0), math.hypot(x1 - x0, y1 - y0)
+
+
+def test_source_directed_vector_points_at_the_estimate_scaled_by_the_plume_width():
+    board = mission_board()
+    d = decide(hybrid.SourceDirectedVector(SEARCH, PARAMS, namespace=bh.NAMESPACE), KinematicAgent(90.0, 0.0), board,
+               crafted())
+    assert d.behaviour is Behaviour.SOURCE_DIRECTED and d.trigger is Trigger.DETECTION
+    assert heading_and_length(d) == pytest.approx((math.atan2(2.0, 10.0), 4.5))
+    assert d.compute_s > 0
+    assert board.get("plan").preemptible and board.get("plan").decision == d.index
+
+
+def test_crossflow_vector_alternates_sides_starting_towards_the_far_edge():
+    board = mission_board()
+    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)
+    agent = KinematicAgent(90.0, 0.0)
+    alpha_e = math.atan2(2.0, 10.0)
+    signs = []
+    for _ in range(3):
+        d = decide(node, agent, board, crafted(far_edge=(90.0, -5.0), far_d=7.0))
+        heading, length = heading_and_length(d)
+        signs.append(d.detail["sign"])
+        assert heading == pytest.approx(alpha_e + d.detail["sign"] * GAMMA)
+        assert length == pytest.approx(7.0)
+        assert d.behaviour is Behaviour.CROSSFLOW
+    assert signs == [-1, 1, -1]  # the far edge lies to the right (south) of the source direction
+
+
+def test_detection_switch_selects_by_detection_state():
+    board = mission_board()
+    tree = py_trees.composites.Selector("Detection Switch", memory=False, children=[
+        py_trees.composites.Sequence("Source-Directed", memory=False, children=[
+            bh.OdourDetected(), hybrid.SourceDirectedVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)]),
+        hybrid.CrossflowVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)])
+    agent = KinematicAgent(90.0, 0.0)
+    assert decide(tree, agent, board, crafted(), detected=True).behaviour is Behaviour.SOURCE_DIRECTED
+    assert decide(tree, agent, board, crafted(), detected=False).behaviour is Behaviour.CROSSFLOW
+
+
+def test_fast_cognitive_starts_exploring_and_blends_towards_the_source_as_uncertainty_drops():
+    board = mission_board()
+    node = fast_cognitive.FastCognitiveVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)
+    agent = KinematicAgent(90.0, 0.0)
+    first = decide(node, agent, board, crafted(u=20.0, far_d=10.0))
+    assert first.detail["alpha"] == 1.0 and board.get("state/u1_m") == 20.0
+    assert first.behaviour is Behaviour.CROSSFLOW
+    alpha_e = math.atan2(2.0, 10.0)
+    assert heading_and_length(first)[0] == pytest.approx(alpha_e - GAMMA)  # towards the far edge
+    later = decide(node, agent, board, crafted(u=2.0, width=2.0, far_d=10.0))
+    assert later.detail["alpha"] == pytest.approx(0.1)
+    assert later.detail["sign"] == 1  # the crossflow term alternates
+    assert later.behaviour is Behaviour.SOURCE_DIRECTED  # 0.9 x 6 m > 0.1 x 10 m
+    ve = (6.0 * math.cos(alpha_e), 6.0 * math.sin(alpha_e))
+    vx = (10.0 * math.cos(alpha_e + GAMMA), 10.0 * math.sin(alpha_e + GAMMA))
+    want = (90.0 + 0.9 * ve[0] + 0.1 * vx[0], 0.9 * ve[1] + 0.1 * vx[1])
+    assert later.goal_m == pytest.approx(want)
