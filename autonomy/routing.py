@@ -17,6 +17,7 @@ class RoutedVehicle:
         self.inner = inner
         self.zone = zone
         self.route: Route | None = None
+        self.goal: tuple[float, float] | None = None  # the goal as requested (may lie inside the zone)
         self._leg = 0
         self.reached_zone = False
 
@@ -31,6 +32,7 @@ class RoutedVehicle:
         return self.inner.heading_rad()
 
     def goto(self, x_m: float, y_m: float) -> None:
+        self.goal = (x_m, y_m)
         self.route = plan_route(self.inner.position_m(), (x_m, y_m), self.zone)
         self._leg = 0
         self.inner.goto(*self.route.waypoints[0])
@@ -49,5 +51,5 @@ class RoutedVehicle:
         return True
 
     def hold(self) -> None:
-        self.route = None
+        self.route = self.goal = None
         self.inner.hold()
