@@ -51,6 +51,9 @@ class Source:
         default=0.0,
         metadata=spec("radius of the no-go circle around the source (0: none)", "m", min=0),
     )
+    radius_m: float = field(
+        default=1.0, metadata=spec("passing within this distance of the source counts as finding it", "m", gt=0)
+    )
 
 
 @dataclass(frozen=True)
