@@ -3,7 +3,8 @@
 The world is the scenario's plume (spun up for ``plume.warmup_s``) and river current, the
 boat at the scenario's start pose with the autopilot core, and the conductivity probe;
 MAVLink goes out on the API link (``--mavlink``, MAVSDK) and the ground-station link
-(``--gcs``), the EZO-EC stream on a pty or TCP port (``--sensor-out``). The scenario's
+(``--gcs``), the EZO-EC stream on a pty or TCP port (``--sensor-out``). The boat is moored
+at the start pose (feels no current) until it is first armed. The scenario's
 exclusion circle around the source is preloaded as the autopilot's geofence (as if the
 operator had uploaded it on site) unless ``--no-scenario-fence``.
 
@@ -17,8 +18,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import select
 import signal
+import socket
+import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -34,7 +40,7 @@ from sitl.mavlink_px4 import Px4Frontend
 from sitl.probe import ConductivityProbe
 from sitl.serial_ports import SensorBoard, open_sensor_port
 from sitl.server import SitlServer
-from sitl.world import River, TruthLog, World
+from sitl.world import Mooring, River, TruthLog, World
 from vehicle_model import plume as plume_model
 
 PHYSICS_RATE_HZ = 100.0
@@ -49,13 +55,13 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
     gens = EpisodeSeed(seed, 0, 0).generators()
     state = plume_model.init_plume(scenario.domain, scenario.source, scenario.flow, scenario.plume, gens["plume"])
     state = plume_model.spin_up(state, gens["plume"])
-    river = River(state, gens["plume"], scenario.plume.dt_s)
+    mooring = Mooring(River(state, gens["plume"], scenario.plume.dt_s))
     start = (scenario.start.x_m, scenario.start.y_m, scenario.start.heading_rad)
-    autopilot = Autopilot(start=start, current_fn=river.current_at, physics_rate_hz=PHYSICS_RATE_HZ,
+    autopilot = Autopilot(start=start, current_fn=mooring, physics_rate_hz=PHYSICS_RATE_HZ,
                           guidance_rate_hz=GUIDANCE_RATE_HZ)
     probe = ConductivityProbe(scenario.sensor, gens["sensor"])
     truth = TruthLog(log_dir) if log_dir is not None else None
-    world = World(autopilot, river, probe, scenario.sensor.depth_m, PHYSICS_RATE_HZ, truth)
+    world = World(autopilot, mooring, probe, scenario.sensor.depth_m, PHYSICS_RATE_HZ, truth)
     world.advance(1)  # the first step loads (or compiles) the numba kernels: before the clock starts
     frame = LocalFrame(scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m)
     tlog = TlogWriter(Path(log_dir) / "sitl.tlog") if log_dir is not None else None
@@ -119,11 +125,75 @@ def run(args: argparse.Namespace) -> int:
     print("osl sitl done " + json.dumps({"sim_s": round(stats.sim_s, 3), "wall_s": round(stats.wall_s, 3),
                                          "real_time_factor": round(stats.real_time_factor, 3),
                                          "behind_turns": stats.behind_turns,
+                                         "mavlink_frames": sum(link.received for link in server.frontend.links),
+                                         "mavlink_bad_frames": sum(link.bad for link in server.frontend.links),
                                          "mavlink_errors": server.frontend.errors}), flush=True)
     return 0
 
 
 DEFAULT_API = "udpout://127.0.0.1:14540"
+
+
+def free_port(kind: int = socket.SOCK_DGRAM) -> int:
+    """A port on 127.0.0.1 that was free a moment ago (UDP by default)."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class SitlProcess:
+    """``osl sitl`` as a child process: started, waited for (its ready line), stopped.
+
+    ``args`` are the ``osl sitl`` options; ``ready`` is the parsed ready line (addresses),
+    ``done`` the parsed closing line after ``stop()``. Used by tests, benchmarks and the
+    ``sitl`` episode mode; everything on 127.0.0.1."""
+
+    def __init__(self, args: list[str], ready_timeout_s: float = 60.0, env: dict | None = None) -> None:
+        cmd = [sys.executable, "-m", "scenarios.cli", "sitl", *args]
+        self._stderr_file = tempfile.TemporaryFile("w+")  # a pipe could fill up and block the child
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self._stderr_file, text=True,
+                                     env={**os.environ, **(env or {})})
+        self.done: dict | None = None
+        self.stderr = ""
+        deadline = time.monotonic() + ready_timeout_s
+        line = ""
+        while time.monotonic() < deadline:
+            readable, _, _ = select.select([self.proc.stdout], [], [], 0.1)
+            if readable:
+                line = self.proc.stdout.readline()
+                if line.startswith("osl sitl ready ") or not line:
+                    break
+            if self.proc.poll() is not None:
+                break
+        if not line.startswith("osl sitl ready "):
+            self.stop()
+            raise RuntimeError(f"osl sitl did not start: {line!r}\n{self.stderr[-2000:]}")
+        self.ready = json.loads(line[len("osl sitl ready "):])
+
+    def stop(self, sig: int = signal.SIGTERM, timeout_s: float = 15.0) -> int:
+        """Signal the process, wait for it, read its closing line; the exit code."""
+        if self._stderr_file.closed:  # stopped already
+            return self.proc.returncode
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        try:
+            out, _ = self.proc.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, _ = self.proc.communicate()
+        self._stderr_file.seek(0)
+        self.stderr = self._stderr_file.read()
+        self._stderr_file.close()
+        for line in (out or "").splitlines():
+            if line.startswith("osl sitl done "):
+                self.done = json.loads(line[len("osl sitl done "):])
+        return self.proc.returncode
+
+    def __enter__(self) -> SitlProcess:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -1,8 +1,10 @@
 """The simulated world stepped on one sim clock: river and plume, the boat, the probe.
 
 ``River`` holds the plume state (which carries the flow field) and advances it at the
-plume's own step; the autopilot feels ``river.current_at`` (the surface current at the
-hull). ``World`` steps the autopilot in whole physics ticks and, on every plume step,
+plume's own step. The autopilot feels the surface current at the hull through a
+``Mooring``: until the boat is first armed it is moored at its start pose (held at the bank,
+as in the field until the mission starts) and feels no current; from then on it feels the
+river's. ``World`` steps the autopilot in whole physics ticks and, on every plume step,
 advances the river, exposes the probe to the concentration at its position (hull centre,
 ``probe_depth_m`` deep) and writes a ground-truth row.
 """
@@ -42,6 +44,19 @@ class River:
         return float(plume_model.concentration_at(self.state, x_m, y_m, depth_m))
 
 
+class Mooring:
+    """The current the boat feels (``current_fn`` of the autopilot): none while moored."""
+
+    def __init__(self, river: River, moored: bool = True) -> None:
+        self.river = river
+        self.moored = moored
+
+    def __call__(self, time_s: float, x_m: float, y_m: float) -> tuple[float, float]:
+        if self.moored:
+            return 0.0, 0.0
+        return self.river.current_at(time_s, x_m, y_m)
+
+
 TRUTH_COLUMNS = ("time_s", "x_m", "y_m", "heading_rad", "vx_mps", "vy_mps", "mode", "armed", "goal_x_m",
                  "goal_y_m", "thrust_left_n", "thrust_right_n", "battery_voltage_v", "current_u_mps",
                  "current_v_mps", "concentration_gpm3", "probe_uScm")
@@ -79,10 +94,11 @@ class TruthLog:
 class World:
     """Everything that runs on the sim clock, stepped in whole physics ticks."""
 
-    def __init__(self, autopilot: Autopilot, river: River, probe: ConductivityProbe, probe_depth_m: float,
+    def __init__(self, autopilot: Autopilot, mooring: Mooring, probe: ConductivityProbe, probe_depth_m: float,
                  physics_rate_hz: float, truth: TruthLog | None = None) -> None:
         self.autopilot = autopilot
-        self.river = river
+        self.mooring = mooring
+        self.river = river = mooring.river
         self.probe = probe
         self.probe_depth_m = probe_depth_m
         self.tick_s = 1.0 / physics_rate_hz
@@ -106,6 +122,8 @@ class World:
             to_plume = self.ticks_per_plume_step - self.ticks % self.ticks_per_plume_step
             n = min(ticks, to_plume)
             self.autopilot.step(n * self.tick_s)
+            if self.mooring.moored and self.autopilot.status().armed:
+                self.mooring.moored = False  # cast off
             self.ticks += n
             ticks -= n
             if self.ticks % self.ticks_per_plume_step == 0:

@@ -1,0 +1,379 @@
+"""End to end: ``osl sitl`` as its own process, driven by the real MAVSDK 4.x binding, a raw
+pymavlink ground station and pyserial on the probe's pty; everything on 127.0.0.1.
+
+One SITL process serves the whole module (the tests run in file order, like a mission:
+discover, check health, set parameters and a fence, arm, go 20 m upstream, fly a mission,
+offboard, hold, disarm, then the fuzz and the shutdown). It runs at ``SPEED`` x real time:
+the physics is on the sim clock and MAVSDK's timers on the wall clock, so this changes only
+how long the test takes (see README, "highest faithful speed").
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import serial
+from mavsdk import ComponentType, Configuration, Mavsdk, log_subscribe
+from mavsdk.autopilot import Autopilot as MavsdkAutopilot
+from mavsdk.plugins.action import Action
+from mavsdk.plugins.geofence import Circle, FenceType, Geofence, GeofenceData, Point
+from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
+from mavsdk.plugins.mission_raw import MissionRaw
+from mavsdk.plugins.offboard import Offboard, PositionNedYaw
+from mavsdk.plugins.param import Param
+from mavsdk.plugins.telemetry import FlightMode, Telemetry
+from pymavlink.dialects.v20 import common as ml
+
+from scenarios.catalog import load_scenario
+from scenarios.sitl_app import SitlProcess, free_port
+from sitl.geo import LocalFrame
+
+pytestmark = [pytest.mark.e2e, pytest.mark.timeout(240)]
+
+SPEED = 4.0
+SCENARIO = load_scenario("mondego")
+FRAME = LocalFrame(SCENARIO.origin.lat_deg, SCENARIO.origin.lon_deg, SCENARIO.origin.alt_m)
+START = (SCENARIO.start.x_m, SCENARIO.start.y_m)
+UPSTREAM = (START[0] + 20.0, START[1])  # the river runs towards -x
+FENCE = [(45.0, 6.0, 3.0), (SCENARIO.source.x_m, SCENARIO.source.y_m, SCENARIO.source.exclusion_radius_m)]
+NAV_ACC_RAD = 1.0
+
+
+def wait_for(predicate, timeout_s: float, poll_s: float = 0.05):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(poll_s)
+    return predicate()
+
+
+class Gcs:
+    """A bare pymavlink ground station on the SITL's second endpoint."""
+
+    def __init__(self, port: int):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", port))
+        self.sock.settimeout(0.05)
+        self.mav = ml.MAVLink(None, srcSystem=250, srcComponent=190)
+        self.parser = ml.MAVLink(None, srcSystem=250, srcComponent=190)
+        self.parser.robust_parsing = True
+        self.peer: tuple[str, int] | None = None
+
+    def receive(self, timeout_s: float) -> list:
+        out, deadline = [], time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            try:
+                data, self.peer = self.sock.recvfrom(65535)
+            except TimeoutError:
+                continue
+            out += [m for m in (self.parser.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
+        return out
+
+    def wait(self, mtype: str, timeout_s: float, where=lambda m: True):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for m in self.receive(0.02):
+                if m.get_type() == mtype and where(m):
+                    return m
+        return None
+
+    def send(self, msg) -> None:
+        self.send_raw(bytes(msg.pack(self.mav)))
+
+    def send_raw(self, data: bytes) -> None:
+        assert self.peer is not None, "no datagram from the SITL yet"
+        self.sock.sendto(data, self.peer)
+
+    def command_latency_s(self, command: int, *params: float) -> tuple[float, int]:
+        p = list(params) + [0.0] * (7 - len(params))
+        self.receive(0.0)
+        t0 = time.monotonic()
+        self.send(ml.MAVLink_command_long_message(1, 1, command, 0, *p))
+        ack = self.wait("COMMAND_ACK", 2.0, lambda m: m.command == command)
+        assert ack is not None, f"no COMMAND_ACK for {command}"
+        return time.monotonic() - t0, ack.result
+
+
+@pytest.fixture(scope="module")
+def sitl(tmp_path_factory):
+    log_dir = tmp_path_factory.mktemp("sitl-log")
+    api_port, gcs_port = free_port(), free_port()
+    gcs = Gcs(gcs_port)
+    proc = SitlProcess(["--scenario", "mondego", "--speed", str(SPEED), "--mavlink", f"udpout://127.0.0.1:{api_port}",
+                        "--gcs", f"udpout://127.0.0.1:{gcs_port}", "--sensor-out", "pty", "--log", str(log_dir)])
+    proc.api_port, proc.gcs, proc.log_dir = api_port, gcs, log_dir
+    yield proc
+    proc.stop()
+    gcs.sock.close()
+
+
+class Drone:
+    def __init__(self, port: int):
+        log_subscribe(lambda level, msg, file, line: True)
+        self.mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        t0 = time.monotonic()
+        self.mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        self.system = self.mavsdk.first_autopilot(10.0)
+        self.discovery_s = time.monotonic() - t0
+        assert self.system is not None, "MAVSDK found no autopilot"
+        s = self.system
+        self.tel, self.action, self.param = Telemetry(s), Action(s), Param(s)
+        self.mission, self.mission_raw = Mission(s), MissionRaw(s)
+        self.geofence, self.offboard = Geofence(s), Offboard(s)
+
+    def local(self) -> tuple[float, float]:
+        p = self.tel.position()
+        x, y, _ = FRAME.to_local(p.latitude_deg, p.longitude_deg)
+        return x, y
+
+    def close(self):
+        self.system.destroy()
+        self.mavsdk.destroy()
+
+
+@pytest.fixture(scope="module")
+def drone(sitl):
+    d = Drone(sitl.api_port)
+    yield d
+    d.close()
+
+
+def outside_fence(x, y):
+    return all(math.hypot(x - cx, y - cy) >= r for cx, cy, r in FENCE)
+
+
+# --------------------------------------------------------------------------- the mission, in order
+
+
+def test_discovered_as_a_px4_autopilot_within_3_s(drone):
+    assert drone.discovery_s < 3.0
+    assert drone.system.has_autopilot() and drone.system.autopilot_type() == MavsdkAutopilot.PX4
+
+
+def test_every_health_flag_true(drone):
+    assert wait_for(drone.tel.health_all_ok, 5.0)
+    health = vars(drone.tel.health())
+    assert all(health.values()), health
+    home = drone.tel.home()
+    assert (home.latitude_deg, home.longitude_deg) == pytest.approx((FRAME.lat_deg, FRAME.lon_deg), abs=1e-7)
+
+
+def test_params_get_and_set(drone):
+    assert drone.param.get_param_float("NAV_ACC_RAD") == pytest.approx(NAV_ACC_RAD)
+    drone.param.set_param_float("GND_SPEED_TRIM", 0.6)
+    assert drone.param.get_param_float("GND_SPEED_TRIM") == pytest.approx(0.6)
+    drone.param.set_param_float("GND_SPEED_TRIM", 0.5)
+    assert drone.param.get_param_int("GF_ACTION") == 2
+    drone.param.set_param_int("GF_ACTION", 2)
+    names = {p.name for p in drone.param.get_all_params().float_params} | {
+        p.name for p in drone.param.get_all_params().int_params}
+    assert {"NAV_ACC_RAD", "GND_SPEED_TRIM", "GF_ACTION", "COM_OF_LOSS_T", "BAT_CAPACITY"} <= names
+
+
+def test_fence_upload_and_download(drone):
+    preloaded = drone.geofence.download_geofence()
+    assert [c.radius for c in preloaded.circles] == [pytest.approx(SCENARIO.source.exclusion_radius_m)]
+    circles = []
+    for cx, cy, r in FENCE:
+        lat, lon, _ = FRAME.to_geodetic(cx, cy)
+        circles.append(Circle(Point(lat, lon), r, FenceType.EXCLUSION))
+    drone.geofence.upload_geofence(GeofenceData(circles=circles))
+    back = drone.geofence.download_geofence()
+    assert len(back.circles) == 2
+    for c, (cx, cy, r) in zip(back.circles, FENCE, strict=True):
+        x, y, _ = FRAME.to_local(c.point.latitude_deg, c.point.longitude_deg)
+        assert (x, y, c.radius) == pytest.approx((cx, cy, r), abs=0.02)
+    raw = drone.mission_raw.download_geofence()
+    assert [(i.command, i.param1) for i in raw] == [(5004, pytest.approx(r)) for _, _, r in FENCE]
+
+
+def test_arm(drone):
+    drone.action.arm()
+    assert wait_for(drone.tel.armed, 2.0)
+
+
+def test_goto_20_m_upstream_is_reached_without_entering_a_fence(drone):
+    lat, lon, alt = FRAME.to_geodetic(*UPSTREAM)
+    drone.action.goto_location(lat, lon, alt, 0.0)
+    track = []
+
+    def arrived():
+        track.append(drone.local())
+        return math.dist(track[-1], UPSTREAM) <= NAV_ACC_RAD
+
+    assert wait_for(arrived, 150.0 / SPEED, poll_s=0.1), track[-1]
+    assert all(outside_fence(x, y) for x, y in track)
+    assert drone.tel.flight_mode() == FlightMode.HOLD  # PX4 shows a reposition as Hold
+    assert min(x for x, _ in track) >= START[0] - 2.0  # it made headway against the current
+
+
+def test_mission_upload_start_progress_finished(drone):
+    legs = [(UPSTREAM[0], 4.0), (UPSTREAM[0] - 4.0, 4.0), (UPSTREAM[0] - 4.0, 0.0)]
+    items = []
+    for i, (x, y) in enumerate(legs):
+        lat, lon, _ = FRAME.to_geodetic(x, y)
+        items.append(MissionItem(lat, lon, 0.0, 0.5 if i else 0.6, False, math.nan, math.nan, None, math.nan,
+                                 math.nan, 1.0, math.nan, math.nan, None))
+    drone.mission.upload_mission(MissionPlan(items))
+    progress = []
+    drone.mission.subscribe_mission_progress(lambda p, _ud: progress.append((p.current, p.total)))
+    drone.mission.start_mission()
+    assert wait_for(lambda: drone.tel.flight_mode() == FlightMode.MISSION, 2.0)
+    assert wait_for(drone.mission.is_mission_finished, 200.0 / SPEED, poll_s=0.1)
+    assert math.dist(drone.local(), legs[-1]) <= NAV_ACC_RAD + 0.5
+    assert progress[-1] == (3, 3) and [c for c, _ in progress] == sorted(c for c, _ in progress)
+    assert {1, 2} <= {c for c, _ in progress}
+    raw = drone.mission_raw.download_mission()
+    assert [i.command for i in raw].count(16) == 3
+
+
+def test_offboard_start_and_stop(drone):
+    x, y = drone.local()
+    target = (x, y + 3.0)
+    drone.offboard.set_position_ned(PositionNedYaw(target[1], target[0], 0.0, 0.0))
+    drone.offboard.start()
+    assert wait_for(drone.offboard.is_active, 2.0)
+    assert wait_for(lambda: drone.tel.flight_mode() == FlightMode.OFFBOARD, 2.0)
+    assert wait_for(lambda: math.dist(drone.local(), target) <= NAV_ACC_RAD, 80.0 / SPEED, poll_s=0.1)
+    assert drone.offboard.is_active() and drone.tel.flight_mode() == FlightMode.OFFBOARD  # still streaming
+    drone.offboard.stop()
+    assert wait_for(lambda: drone.tel.flight_mode() == FlightMode.HOLD, 2.0)
+
+
+def test_hold_keeps_station(drone):
+    x, y = drone.local()
+    lat, lon, alt = FRAME.to_geodetic(x + 15.0, y)
+    drone.action.goto_location(lat, lon, alt, 0.0)
+    time.sleep(4.0 / SPEED)
+    drone.action.hold()
+    time.sleep(4.0 / SPEED)  # let it come to rest
+    here = drone.local()
+    time.sleep(8.0 / SPEED)
+    assert math.dist(drone.local(), here) < 1.5
+    assert drone.tel.flight_mode() == FlightMode.HOLD
+
+
+def test_disarm(drone):
+    drone.action.disarm()
+    assert wait_for(lambda: not drone.tel.armed(), 2.0)
+
+
+# --------------------------------------------------------------------------- the other endpoints
+
+
+def test_ground_station_link_and_ack_latency(sitl):
+    hb = sitl.gcs.wait("HEARTBEAT", 3.0)
+    assert hb is not None and (hb.get_srcSystem(), hb.get_srcComponent(), hb.type) == (1, 1, 11)
+    latencies = [sitl.gcs.command_latency_s(ml.MAV_CMD_REQUEST_MESSAGE, 148) for _ in range(10)]
+    assert all(result == ml.MAV_RESULT_ACCEPTED for _, result in latencies)
+    assert max(t for t, _ in latencies) < 0.5  # MAVSDK's command timeout
+    assert sitl.gcs.command_latency_s(31000)[1] == ml.MAV_RESULT_UNSUPPORTED
+
+
+def test_probe_readings_and_commands_over_the_pty(sitl):
+    path = sitl.ready["sensor"]
+    assert path.startswith("/dev/")
+    with serial.Serial(path, 9600, timeout=2.0) as port:
+        port.reset_input_buffer()
+        lines = [port.read_until(b"\r") for _ in range(3)]
+        readings = [float(x) for x in lines]
+        assert all(r >= SCENARIO.sensor.baseline_uScm - 5 * SCENARIO.sensor.noise_std_uScm for r in readings)
+        port.write(b"C,0\r")
+        assert wait_for(lambda: port.read_until(b"\r") == b"*OK\r", 2.0, poll_s=0.0)  # readings may come first
+        port.reset_input_buffer()
+        port.write(b"i\r")
+        assert port.read_until(b"\r") == b"?i,EC,2.16\r" and port.read_until(b"\r") == b"*OK\r"
+        port.write(b"R\r")
+        assert float(port.read_until(b"\r")) > 0 and port.read_until(b"\r") == b"*OK\r"
+        port.write(b"NOPE\r")
+        assert port.read_until(b"\r") == b"*ER\r"
+        port.write(b"C,1\r")
+        assert port.read_until(b"\r") == b"*OK\r"
+
+
+def fuzz_frames(n: int, rng: np.random.Generator) -> list[bytes]:
+    """Random bytes, truncated and bit-flipped valid frames, unknown messages and commands."""
+    tx = ml.MAVLink(None, srcSystem=251, srcComponent=190)
+    valid = [
+        ml.MAVLink_command_long_message(1, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0),
+        ml.MAVLink_param_request_read_message(1, 1, b"NAV_ACC_RAD", -1),
+        ml.MAVLink_mission_request_list_message(1, 1, 0),
+        ml.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3),
+        ml.MAVLink_set_position_target_local_ned_message(0, 1, 1, 1, 0x9F8, 1e30, -1e30, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+        ml.MAVLink_mission_item_int_message(1, 1, 5, 0, 16, 0, 1, 0, 0, 0, 0, 2**31 - 1, -(2**31), 0, 0),
+    ]
+    frames = []
+    for i in range(n):
+        kind = i % 6
+        if kind == 0:
+            frames.append(rng.bytes(int(rng.integers(1, 300))))
+        elif kind == 5:  # an unknown command, valid frame: must be acked UNSUPPORTED
+            frames.append(bytes(ml.MAVLink_command_long_message(1, 1, int(rng.integers(30000, 40000)), 0,
+                                                                *rng.normal(size=7)).pack(tx)))
+        else:
+            frame = bytearray(valid[int(rng.integers(0, len(valid)))].pack(tx))
+            if kind == 1:
+                frame = frame[: int(rng.integers(1, len(frame)))]
+            elif kind == 2:
+                frame[int(rng.integers(1, len(frame)))] ^= 1 << int(rng.integers(0, 8))
+            elif kind == 3:  # an unknown message id with a fresh header
+                frame[7:10] = int(rng.integers(20000, 2**24)).to_bytes(3, "little")
+            frames.append(bytes(frame))
+    return frames
+
+
+def test_fuzz_10000_frames_and_it_keeps_answering(sitl, drone):
+    frames = fuzz_frames(10_000, np.random.default_rng(8))
+    api_link = sitl.ready["mavlink"]["api"]["local"]
+    raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        for i, frame in enumerate(frames):
+            target = sitl.gcs.peer if i % 2 else tuple(api_link)
+            raw.sendto(frame, target)
+            if i % 200 == 199:
+                time.sleep(0.01)  # let it drain its socket buffers
+                assert sitl.proc.poll() is None
+    finally:
+        raw.close()
+    assert sitl.proc.poll() is None
+    latency, result = sitl.gcs.command_latency_s(ml.MAV_CMD_REQUEST_MESSAGE, 148)
+    assert result == ml.MAV_RESULT_ACCEPTED and latency < 0.5
+    assert drone.param.get_param_float("NAV_ACC_RAD") == pytest.approx(NAV_ACC_RAD)
+    assert drone.system.is_connected() and sitl.gcs.wait("HEARTBEAT", 2.0) is not None
+
+
+def test_sigterm_shuts_down_cleanly_and_closes_the_logs(sitl):
+    assert sitl.stop(signal.SIGTERM) == 0
+    assert sitl.done is not None and sitl.done["mavlink_errors"] == 0
+    assert sitl.done["mavlink_bad_frames"] > 3000  # the fuzz arrived and was thrown away
+    assert sitl.done["real_time_factor"] == pytest.approx(SPEED, rel=0.1)
+    tlog = Path(sitl.log_dir) / "sitl.tlog"
+    dump = subprocess.run([sys.executable, str(Path(sys.executable).with_name("mavlogdump.py")), "--types",
+                           "COMMAND_ACK,MISSION_ITEM_REACHED", str(tlog)], capture_output=True, text=True, timeout=60)
+    assert dump.returncode == 0 and "COMMAND_ACK" in dump.stdout and "MISSION_ITEM_REACHED" in dump.stdout
+    with (Path(sitl.log_dir) / "truth.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) > 100 and rows[-1]["mode"] == "HOLD"
+    assert all(outside_fence(float(r["x_m"]), float(r["y_m"])) for r in rows)  # the hull never entered one
+    assert max(float(r["x_m"]) for r in rows) >= UPSTREAM[0] - NAV_ACC_RAD
+
+
+def test_sigint_shuts_down_cleanly(tmp_path):
+    with SitlProcess(["--speed", "1", "--mavlink", f"udpout://127.0.0.1:{free_port()}", "--gcs", "none",
+                      "--sensor-out", "tcp://127.0.0.1:0", "--log", str(tmp_path)]) as proc:
+        time.sleep(0.5)
+        assert proc.stop(signal.SIGINT) == 0
+    assert proc.done is not None and (tmp_path / "sitl.tlog").stat().st_size > 0
+    assert os.path.getsize(tmp_path / "truth.csv") > 0
