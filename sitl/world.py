@@ -121,9 +121,9 @@ class World:
         while ticks > 0:
             to_plume = self.ticks_per_plume_step - self.ticks % self.ticks_per_plume_step
             n = min(ticks, to_plume)
-            self.autopilot.step(n * self.tick_s)
             if self.mooring.moored and self.autopilot.status().armed:
-                self.mooring.moored = False  # cast off
+                self.mooring.moored = False  # armed since the last step: cast off
+            self.autopilot.step(n * self.tick_s)
             self.ticks += n
             ticks -= n
             if self.ticks % self.ticks_per_plume_step == 0:
