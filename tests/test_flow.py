@@ -74,7 +74,7 @@ def test_flow_kernel_matches_numpy_reference(kw, dt):
     ru, rv, rnoise = state.u_mps, state.v_mps, state.noise
     phi, chol = fl.noise_transition(dt, p.noise_damping, p.noise_freq_radps, p.noise_gain)
     for k in range(20):
-        mean_u, mean_v = fl._mean_velocity(p, (k + 1) * dt, state.swing_phase_rad)
+        mean_u, mean_v = fl.mean_velocity(p, (k + 1) * dt, state.swing_phase_rad)
         ru, rv, rnoise = ref.step_flow(ru, rv, rnoise, phi, chol, mean_u, mean_v, dt, 0.5 * p.kx_m2ps,
                                        0.5 * p.ky_m2ps, state.grid_dx_m, state.grid_dy_m, rng_ref)
         state = fl.step_flow(state, dt, rng_kernel)

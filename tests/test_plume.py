@@ -44,7 +44,7 @@ def test_step_kernel_matches_numpy_reference(vertical):
     phi, chol = fl.noise_transition(0.1, f.noise_damping, f.noise_freq_radps, f.noise_gain)
     for _ in range(5):
         x, y, z, r2, n_new, n_out = ref.step_filaments(state, 0.1, rng_ref)
-        mean_u, mean_v = fl._mean_velocity(f, state.time_s + 0.1, 0.0)
+        mean_u, mean_v = fl.mean_velocity(f, state.time_s + 0.1, 0.0)
         u, v, noise = ref.step_flow(state.flow.u_mps, state.flow.v_mps, state.flow.noise, phi, chol, mean_u,
                                     mean_v, 0.1, 0.5 * f.kx_m2ps, 0.5 * f.ky_m2ps, state.flow.grid_dx_m,
                                     state.flow.grid_dy_m, rng_ref)

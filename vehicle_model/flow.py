@@ -63,6 +63,13 @@ class FlowState:
     def grid_dy_m(self) -> float:
         return (self.domain.y_max_m - self.domain.y_min_m) / (self.params.grid_ny - 1)
 
+    @functools.cached_property
+    def geometry(self) -> tuple[float, float, float, float, float, float]:
+        """(x0, y0, dx, dy, y_mid, half_width): grid origin and spacing, mid-river y and half-width (m)."""
+        d = self.domain
+        return (d.x_min_m, d.y_min_m, self.grid_dx_m, self.grid_dy_m,
+                0.5 * (d.y_min_m + d.y_max_m), 0.5 * (d.y_max_m - d.y_min_m))
+
     def grid_x_m(self) -> np.ndarray:
         return np.linspace(self.domain.x_min_m, self.domain.x_max_m, self.params.grid_nx)
 
@@ -89,7 +96,8 @@ def mean_speed_mps(flow: FlowParams, time_s: float, swing_phase_rad: float) -> f
     return mid + amp * math.sin(2.0 * math.pi * time_s / flow.swing_period_s + swing_phase_rad)
 
 
-def _mean_velocity(flow: FlowParams, time_s: float, swing_phase_rad: float) -> tuple[float, float]:
+def mean_velocity(flow: FlowParams, time_s: float, swing_phase_rad: float) -> tuple[float, float]:
+    """ENU components of the boundary drive's mean flow at ``time_s``."""
     speed = mean_speed_mps(flow, time_s, swing_phase_rad)
     return speed * math.cos(flow.direction_rad), speed * math.sin(flow.direction_rad)
 
@@ -128,7 +136,7 @@ def init_flow(domain: Domain, flow: FlowParams, rng: np.random.Generator) -> Flo
     var0 = flow.noise_gain**2 * flow.noise_freq_radps / (4.0 * flow.noise_damping)
     std = np.array([math.sqrt(var0), math.sqrt(var0) * flow.noise_freq_radps])
     noise = rng.standard_normal((N_CHANNELS, 2)) * std
-    mean_u, mean_v = _mean_velocity(flow, 0.0, phase)
+    mean_u, mean_v = mean_velocity(flow, 0.0, phase)
     u = np.full((flow.grid_nx, flow.grid_ny), mean_u)
     v = np.full((flow.grid_nx, flow.grid_ny), mean_v)
     _set_boundary(u, v, noise, mean_u, mean_v)
@@ -137,17 +145,28 @@ def init_flow(domain: Domain, flow: FlowParams, rng: np.random.Generator) -> Flo
 
 def step_flow(state: FlowState, dt_s: float, rng: np.random.Generator) -> FlowState:
     """Advance the field by ``dt_s``: noise first (16 normals), then the boundary, then the interior."""
+    u, v, noise = flow_step_kernel(*flow_step_inputs(state, dt_s), rng)
+    return flow_state_after(state, dt_s, u, v, noise)
+
+
+def flow_step_inputs(state: FlowState, dt_s: float) -> tuple:
+    """The arguments of :func:`flow_step_kernel` (all but the generator) for a step of ``dt_s``.
+
+    The plume calls the kernel from its own fused kernel, since handing a ``Generator`` to numba
+    costs several microseconds per call.
+    """
     if not dt_s > 0:
         raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
     p = state.params
     phi, chol = noise_transition(float(dt_s), p.noise_damping, p.noise_freq_radps, p.noise_gain)
-    t_new = state.time_s + dt_s
-    mean_u, mean_v = _mean_velocity(p, t_new, state.swing_phase_rad)
-    u, v, noise = _step_flow_kernel(
-        state.u_mps, state.v_mps, state.noise, phi, chol, mean_u, mean_v, float(dt_s),
-        0.5 * p.kx_m2ps, 0.5 * p.ky_m2ps, state.grid_dx_m, state.grid_dy_m, rng,
-    )
-    return FlowState(t_new, _frozen(u), _frozen(v), _frozen(noise), state.swing_phase_rad, state.domain, p)
+    mean_u, mean_v = mean_velocity(p, state.time_s + dt_s, state.swing_phase_rad)
+    return (state.u_mps, state.v_mps, state.noise, phi, chol, mean_u, mean_v, float(dt_s),
+            0.5 * p.kx_m2ps, 0.5 * p.ky_m2ps, state.grid_dx_m, state.grid_dy_m)
+
+
+def flow_state_after(state: FlowState, dt_s: float, u: np.ndarray, v: np.ndarray, noise: np.ndarray) -> FlowState:
+    return FlowState(state.time_s + dt_s, _frozen(u), _frozen(v), _frozen(noise), state.swing_phase_rad,
+                     state.domain, state.params)
 
 
 def velocity_at(state: FlowState, x_m, y_m):
@@ -164,13 +183,15 @@ def current_at(state: FlowState, x_m, y_m):
 
 
 def _sample(state: FlowState, x_m, y_m, bank_fraction: float):
-    d = state.domain
-    geometry = (d.x_min_m, d.y_min_m, state.grid_dx_m, state.grid_dy_m,
-                bank_fraction, 0.5 * (d.y_min_m + d.y_max_m), 0.5 * (d.y_max_m - d.y_min_m))
-    if np.ndim(x_m) == 0 and np.ndim(y_m) == 0:
-        return _velocity_one(state.u_mps, state.v_mps, float(x_m), float(y_m), *geometry)
+    x0, y0, dx, dy, y_mid, half_width = state.geometry
+    if isinstance(x_m, float | int) and isinstance(y_m, float | int):
+        return _velocity_one(state.u_mps, state.v_mps, float(x_m), float(y_m), x0, y0, dx, dy, bank_fraction,
+                             y_mid, half_width)
     x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
-    u, v = _velocity_many(state.u_mps, state.v_mps, x.ravel(), y.ravel(), *geometry)
+    u, v = _velocity_many(state.u_mps, state.v_mps, x.ravel(), y.ravel(), x0, y0, dx, dy, bank_fraction,
+                          y_mid, half_width)
+    if x.ndim == 0:
+        return float(u[0]), float(v[0])
     return u.reshape(x.shape), v.reshape(x.shape)
 
 
@@ -198,18 +219,19 @@ def _set_boundary(u, v, noise, mean_u, mean_v):
 
 
 @njit(cache=True, inline="always")
-def _advect_diffuse(fm, fc, fp, a, dif, d):
-    """Rate of change along one axis at a node: advection by ``a`` plus diffusion ``dif``.
+def _advect_diffuse(fm, fc, fp, a, inv_d, dif_d2, a_centred):
+    """Rate of change along one axis at a node: advection by ``a`` plus diffusion.
 
-    Hybrid differencing: centred while the cell Peclet number ``|a| d / dif`` is at most 2,
-    upwind beyond; either way every neighbour gets a non-negative weight.
+    ``inv_d = 1/d``, ``dif_d2 = D/d^2`` and ``a_centred = 2 D/d``. Hybrid differencing: centred
+    while the cell Peclet number ``|a| d / D`` is at most 2 (``|a| <= a_centred``), upwind beyond;
+    either way every neighbour gets a non-negative weight.
     """
-    diffusion = dif * (fp - 2.0 * fc + fm) / (d * d)
-    if abs(a) * d <= 2.0 * dif:
-        return -a * (fp - fm) / (2.0 * d) + diffusion
+    diffusion = dif_d2 * (fp - 2.0 * fc + fm)
+    if abs(a) <= a_centred:
+        return diffusion - 0.5 * a * inv_d * (fp - fm)
     if a > 0.0:
-        return -a * (fc - fm) / d + diffusion
-    return -a * (fp - fc) / d + diffusion
+        return diffusion - a * inv_d * (fc - fm)
+    return diffusion - a * inv_d * (fp - fc)
 
 
 @njit(cache=True)
@@ -227,7 +249,10 @@ def _interior_substeps(u, v, dt, dif_x, dif_y, dx, dy):
         for j in range(ny):
             umax = max(umax, abs(u[i, j]))
             vmax = max(vmax, abs(v[i, j]))
-    rate = umax / dx + vmax / dy + 2.0 * dif_x / dx**2 + 2.0 * dif_y / dy**2
+    ix, iy = 1.0 / dx, 1.0 / dy
+    kx, ky = dif_x * ix * ix, dif_y * iy * iy
+    cx, cy = 2.0 * dif_x * ix, 2.0 * dif_y * iy
+    rate = umax * ix + vmax * iy + 2.0 * (kx + ky)
     n_sub = max(1, int(math.ceil(dt * rate / STABILITY_SAFETY)))
     h = dt / n_sub
     du = np.empty((nx, ny))
@@ -237,10 +262,10 @@ def _interior_substeps(u, v, dt, dif_x, dif_y, dx, dy):
             for j in range(1, ny - 1):
                 uc = u[i, j]
                 vc = v[i, j]
-                du[i, j] = (_advect_diffuse(u[i - 1, j], uc, u[i + 1, j], uc, dif_x, dx)
-                            + _advect_diffuse(u[i, j - 1], uc, u[i, j + 1], vc, dif_y, dy))
-                dv[i, j] = (_advect_diffuse(v[i - 1, j], vc, v[i + 1, j], uc, dif_x, dx)
-                            + _advect_diffuse(v[i, j - 1], vc, v[i, j + 1], vc, dif_y, dy))
+                du[i, j] = (_advect_diffuse(u[i - 1, j], uc, u[i + 1, j], uc, ix, kx, cx)
+                            + _advect_diffuse(u[i, j - 1], uc, u[i, j + 1], vc, iy, ky, cy))
+                dv[i, j] = (_advect_diffuse(v[i - 1, j], vc, v[i + 1, j], uc, ix, kx, cx)
+                            + _advect_diffuse(v[i, j - 1], vc, v[i, j + 1], vc, iy, ky, cy))
         for i in range(1, nx - 1):
             for j in range(1, ny - 1):
                 u[i, j] += h * du[i, j]
@@ -249,7 +274,7 @@ def _interior_substeps(u, v, dt, dif_x, dif_y, dx, dy):
 
 
 @njit(cache=True)
-def _step_flow_kernel(u0, v0, noise0, phi, chol, mean_u, mean_v, dt, dif_x, dif_y, dx, dy, rng):
+def flow_step_kernel(u0, v0, noise0, phi, chol, mean_u, mean_v, dt, dif_x, dif_y, dx, dy, rng):
     noise = np.empty_like(noise0)
     for c in range(noise0.shape[0]):
         n1 = rng.standard_normal()

@@ -35,7 +35,7 @@ from numba import njit
 
 from vehicle_model import flow as flow_mod
 from vehicle_model.environment import Domain, FlowParams, PlumeParams, Source
-from vehicle_model.flow import FlowState, bilinear
+from vehicle_model.flow import FlowState, bilinear, flow_step_kernel
 
 LN_CUT = 18.42  # terms below exp(-LN_CUT) ~ 1e-8 of a filament's peak are neglected
 _HORIZONTAL_CUT = 2.0 * LN_CUT  # (r_h / R)^2 beyond which a filament is skipped
@@ -96,16 +96,13 @@ def step(state: PlumeState, dt_s: float, rng: np.random.Generator) -> PlumeState
     (x, y) and one more for depth when ``sigma_z > 0``, per new filament a uniform (its
     release instant) and the same normals, then the flow's draws (:func:`flow.step_flow`).
     """
-    if not dt_s > 0:
-        raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
     p, s, f, d = state.params, state.source, state.flow, state.domain
-    x, y, z, r2, n_new, n_out = _step_filaments(
-        state.x_m, state.y_m, state.depth_m, state.r2_m2,
-        f.u_mps, f.v_mps, d.x_min_m, d.y_min_m, f.grid_dx_m, f.grid_dy_m,
-        f.params.bank_slowdown_fraction, 0.5 * (d.y_min_m + d.y_max_m), 0.5 * (d.y_max_m - d.y_min_m),
+    flow_inputs = flow_mod.flow_step_inputs(f, dt_s)  # checks dt_s
+    x, y, z, r2, n_new, n_out, u, v, noise = _step_kernel(
+        state.x_m, state.y_m, state.depth_m, state.r2_m2, *f.geometry, f.params.bank_slowdown_fraction,
         d.x_max_m, d.y_max_m, d.depth_m, s.x_m, s.y_m, s.depth_m,
         p.initial_radius_sq_m2, p.filament_rate_hz * dt_s, float(dt_s), p.centre_spread_m_per_sqrt_s,
-        p.vertical_spread_m_per_sqrt_s, p.sinking_speed_mps, p.growth_m2ps, rng,
+        p.vertical_spread_m_per_sqrt_s, p.sinking_speed_mps, p.growth_m2ps, flow_inputs, rng,
     )
     if x.size > p.max_filaments:
         raise RuntimeError(
@@ -113,7 +110,7 @@ def step(state: PlumeState, dt_s: float, rng: np.random.Generator) -> PlumeState
             "(or lower plume.filament_rate_hz)")
     m = state.filament_mass_g
     return PlumeState(
-        state.time_s + dt_s, flow_mod.step_flow(f, dt_s, rng), *_frozen(x, y, z, r2),
+        state.time_s + dt_s, flow_mod.flow_state_after(f, dt_s, u, v, noise), *_frozen(x, y, z, r2),
         state.released_g + n_new * m, state.removed_g + n_out * m, m, s, p,
     )
 
@@ -144,11 +141,12 @@ def current_at(state: PlumeState, x_m, y_m):
 
 def concentration_at(state: PlumeState, x_m, y_m, depth_m):
     """Concentration in g/m^3 at points (broadcast together); scalars in, a float out."""
-    scalar = np.ndim(x_m) == 0 and np.ndim(y_m) == 0 and np.ndim(depth_m) == 0
+    args = (state.x_m, state.y_m, state.depth_m, state.r2_m2, state.filament_mass_g, state.domain.depth_m)
+    if isinstance(x_m, float | int) and isinstance(y_m, float | int) and isinstance(depth_m, float | int):
+        return _concentration_one(*args, float(x_m), float(y_m), float(depth_m))
     x, y, z = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (x_m, y_m, depth_m)))
-    out = _concentration_points(state.x_m, state.y_m, state.depth_m, state.r2_m2, state.filament_mass_g,
-                                state.domain.depth_m, x.ravel(), y.ravel(), z.ravel())
-    return float(out[0]) if scalar else out.reshape(x.shape)
+    out = _concentration_points(*args, x.ravel(), y.ravel(), z.ravel())
+    return float(out[0]) if x.ndim == 0 else out.reshape(x.shape)
 
 
 def concentration_grid(state: PlumeState, x_m: np.ndarray, y_m: np.ndarray, depth_m: float) -> np.ndarray:
@@ -180,7 +178,18 @@ def _reflect(z, depth):
 
 
 @njit(cache=True)
-def _step_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, bank_fraction, y_mid, half_width,
+def _step_kernel(x, y, z, r2, x0, y0, dx, dy, y_mid, half_width, bank_fraction, x1, y1, depth,
+                 src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink, gamma, flow_inputs, rng):
+    """One plume step in one call: the filaments in the flow at the start of the step, then the flow."""
+    ox, oy, oz, orr, n_new, n_out = _move_filaments(
+        x, y, z, r2, flow_inputs[0], flow_inputs[1], x0, y0, dx, dy, bank_fraction, y_mid, half_width,
+        x1, y1, depth, src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink, gamma, rng)
+    u, v, noise = flow_step_kernel(*flow_inputs, rng)
+    return ox, oy, oz, orr, n_new, n_out, u, v, noise
+
+
+@njit(cache=True)
+def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, bank_fraction, y_mid, half_width,
                     x1, y1, depth, src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink,
                     gamma, rng):
     n_new = rng.poisson(mean_new)
@@ -202,7 +211,7 @@ def _step_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, bank_fraction, y_mid, h
         if x0 <= xi <= x1 and y0 <= yi <= y1:
             ox[k] = xi
             oy[k] = yi
-            oz[k] = _reflect(zi, depth)
+            oz[k] = zi if 0.0 <= zi <= depth else _reflect(zi, depth)
             orr[k] = r2[i] + gamma * dt
             k += 1
     u_src, v_src = bilinear(ug, vg, src_x, src_y, x0, y0, dx, dy, bank_fraction, y_mid, half_width)
@@ -264,19 +273,29 @@ def vertical_factor(z, zp, r2, depth):
 
 
 @njit(cache=True)
+def _concentration_sum(px, py, pz, pr2, depth, qx, qy, qz):
+    """Sum over the filaments of exp(-r_h^2 / (2 R^2)) / R^2 * f_z (times m / (2 pi): the concentration)."""
+    c = 0.0
+    for i in range(px.size):
+        ddx = qx - px[i]
+        ddy = qy - py[i]
+        d2 = ddx * ddx + ddy * ddy
+        r2 = pr2[i]
+        if d2 < _HORIZONTAL_CUT * r2:
+            c += math.exp(-d2 / (2.0 * r2)) / r2 * vertical_factor(qz, pz[i], r2, depth)
+    return c
+
+
+@njit(cache=True)
+def _concentration_one(px, py, pz, pr2, mass, depth, qx, qy, qz):
+    return _concentration_sum(px, py, pz, pr2, depth, qx, qy, qz) * mass / (2.0 * math.pi)
+
+
+@njit(cache=True)
 def _concentration_points(px, py, pz, pr2, mass, depth, qx, qy, qz):
     out = np.empty(qx.size)
-    norm = mass / (2.0 * math.pi)
     for k in range(qx.size):
-        c = 0.0
-        for i in range(px.size):
-            ddx = qx[k] - px[i]
-            ddy = qy[k] - py[i]
-            d2 = ddx * ddx + ddy * ddy
-            r2 = pr2[i]
-            if d2 < _HORIZONTAL_CUT * r2:
-                c += math.exp(-d2 / (2.0 * r2)) / r2 * vertical_factor(qz[k], pz[i], r2, depth)
-        out[k] = c * norm
+        out[k] = _concentration_sum(px, py, pz, pr2, depth, qx[k], qy[k], qz[k]) * mass / (2.0 * math.pi)
     return out
 
 
