@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from autonomy.exclusion import ExclusionZone
+from autonomy.mission_log import MissionLog, final_estimate, measures
 from autonomy.ports import Sample
 from autonomy.routing import RoutedVehicle
 from autonomy.strategies.mission import NEEDS_BELIEF, Mission, MissionStatus
@@ -40,7 +41,7 @@ from scenarios.seeding import EpisodeSeed
 from sitl.autopilot import Autopilot, FenceCircle
 from sitl.kinematic import KinematicAgent
 from sitl.probe import ConductivityProbe
-from sitl.world import River, World
+from sitl.world import Mooring, River, World
 from vehicle_model import plume as plume_model
 
 MODES = ("kinematic", "dynamic")
@@ -130,15 +131,15 @@ def build_world(scenario: Scenario, seed: EpisodeSeed, mode: str) -> World:
     gens = seed.generators()
     state = plume_model.init_plume(scenario.domain, scenario.source, scenario.flow, scenario.plume, gens["plume"])
     state = plume_model.spin_up(state, gens["plume"])
-    river = River(state, gens["plume"], scenario.plume.dt_s)
+    mooring = Mooring(River(state, gens["plume"], scenario.plume.dt_s))  # no current until armed
     start = (scenario.start.x_m, scenario.start.y_m, scenario.start.heading_rad)
     if mode == "kinematic":
         vehicle = KinematicAgent(start=start, rate_hz=RATE_HZ[mode])
     else:
-        vehicle = Autopilot(start=start, current_fn=river.current_at, physics_rate_hz=RATE_HZ[mode],
+        vehicle = Autopilot(start=start, current_fn=mooring, physics_rate_hz=RATE_HZ[mode],
                             guidance_rate_hz=GUIDANCE_RATE_HZ)
     probe = ConductivityProbe(scenario.sensor, gens["sensor"])
-    return World(vehicle, river, probe, scenario.sensor.depth_m, RATE_HZ[mode])
+    return World(vehicle, mooring, probe, scenario.sensor.depth_m, RATE_HZ[mode])
 
 
 def make_belief(scenario: Scenario, rng: np.random.Generator):
@@ -172,29 +173,15 @@ def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "
     ticks_per_sample = round(RATE_HZ[mode] / scenario.sensor.rate_hz)
     if ticks_per_sample < 1 or abs(ticks_per_sample - RATE_HZ[mode] / scenario.sensor.rate_hz) > 1e-9:
         raise ValueError(f"{scenario.id}: sensor.rate_hz must divide {RATE_HZ[mode]:g} Hz")
-    tau_d = scenario.search.tau_d_gpm3
-    x, y = vehicle.position_m()
-    travelled = 0.0
-    trajectory = [(0.0, x, y)]
-    next_traj_t = TRAJECTORY_PERIOD_S
-    detections: list[tuple[float, float, float, float]] = []
-    first_detection: tuple[float, float, float] | None = None  # time, distance to source, travelled so far
+    log = MissionLog(scenario.search.tau_d_gpm3, TRAJECTORY_PERIOD_S)
+    log.observe(world.time_s, *vehicle.position_m(), None)
     outcome = ""
     while not outcome:
         world.advance(ticks_per_sample)
-        t = world.time_s
-        sample = sensor.sample(t)
+        sample = sensor.sample(world.time_s)
         status = mission.tick()
-        nx, ny = vehicle.position_m()
-        travelled += math.hypot(nx - x, ny - y)
-        x, y = nx, ny
-        if t >= next_traj_t:
-            trajectory.append((t, x, y))
-            next_traj_t += TRAJECTORY_PERIOD_S
-        if sample.concentration_gpm3 >= tau_d:
-            detections.append((t, x, y, sample.concentration_gpm3))
-            if first_detection is None:
-                first_detection = (t, math.dist((x, y), source), travelled)
+        x, y = vehicle.position_m()
+        log.observe(world.time_s, x, y, sample)
         if status is MissionStatus.DECLARED:
             outcome = "declared"
         elif status is MissionStatus.FAILED:
@@ -203,74 +190,20 @@ def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "
             outcome = "reached_exclusion"
         elif math.dist((x, y), source) <= scenario.source.radius_m:
             outcome = "passed_over"
-        elif t >= scenario.caps.time_s:
+        elif world.time_s >= scenario.caps.time_s:
             outcome = "time_cap"
-        elif travelled >= scenario.caps.distance_m:
+        elif log.travelled_m >= scenario.caps.distance_m:
             outcome = "distance_cap"
-    if mission.status is MissionStatus.RUNNING:
-        mission.stop()
-    if trajectory[-1][0] != world.time_s:
-        trajectory.append((world.time_s, x, y))
-
     here = vehicle.goal if outcome == "reached_exclusion" else (x, y)  # the goal inside the circle
-    estimate, uncertainty = _final_estimate(outcome, mission, belief, here)
+    mission.stop()
+    estimate, uncertainty = final_estimate(outcome, mission, belief, here)
     error = math.dist(estimate, source)
     success = outcome in ("passed_over", "reached_exclusion") or (
         outcome == "declared" and error <= scenario.success_radius_m)
-    counts = mission.record.counts()
-    movement_s = world.time_s
-    compute_s = mission.compute_s
-    measures = {
-        "success": success,
-        "outcome": outcome,
-        "failure": mission.failure,
-        "movement_time_s": movement_s,
-        "computation_time_s": compute_s,
-        "search_time_s": movement_s + compute_s,
-        "travelled_distance_m": travelled,
-        "first_detection_time_s": None if first_detection is None else first_detection[0],
-        "first_detection_distance_m": None if first_detection is None else first_detection[1],
-        "distance_ratio": None if first_detection is None or first_detection[1] <= 0
-        else travelled / first_detection[1],
-        "localisation_error_m": error,
-        "localisation_uncertainty_m": uncertainty,
-        "estimate_xy": list(estimate),
-        "start_xy": [scenario.start.x_m, scenario.start.y_m],
-        "source_xy": list(source),
-        "detections_n": len(detections),
-        "decisions": counts.decisions,
-        "behaviour_switches": counts.switches,
-        "behaviour_continuations": counts.continuations,
-        "crossflow_decisions": counts.crossflow,
-        "source_directed_decisions": counts.source_directed,
-        "plume_search_legs": counts.plume_search_legs,
-        "decisions_by_behaviour": dict(counts.by_behaviour),
-        "compute_per_decision_ms": 1e3 * compute_s / max(1, len(mission.record)),
-        "ticks": mission.ticks,
-    }
-    return Episode(scenario, strategy, mode, seed, measures, np.array(trajectory), np.array(detections).reshape(-1, 4),
-                   mission, world, belief)
-
-
-def _final_estimate(outcome: str, mission: Mission, belief: Any, here: tuple[float, float]):
-    """Where the search says the source is, and the belief's uncertainty U_t then.
-
-    Declared: the declared point. Passed over: the agent's position (it is at the source). At
-    the exclusion circle: the goal inside it that the agent was heading for. Otherwise: the belief's estimate, or the agent's position without one.
-    """
-    uncertainty = None
-    if belief is not None:
-        from autonomy.belief import metrics
-
-        uncertainty = float(metrics.uncertainty_m(belief))
-    if outcome == "declared" and mission.declared_source_m is not None:
-        return tuple(mission.declared_source_m), uncertainty
-    if outcome in ("passed_over", "reached_exclusion") or belief is None:
-        return here, uncertainty
-    from autonomy.belief import metrics
-
-    mean = metrics.estimate_mean(belief)
-    return (float(mean[0]), float(mean[1])), uncertainty
+    result = measures(log, mission, outcome=outcome, success=success, estimate_xy=estimate,
+                      uncertainty_m=uncertainty, source_xy=source)
+    result["start_xy"] = [scenario.start.x_m, scenario.start.y_m]
+    return Episode(scenario, strategy, mode, seed, result, log.trajectory, log.detections, mission, world, belief)
 
 
 def run_episode(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "kinematic") -> dict[str, Any]:
