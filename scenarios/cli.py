@@ -11,7 +11,7 @@ import py_trees
 from rich.console import Console
 from rich.table import Table
 
-from scenarios import catalog, run_app, sitl_app
+from scenarios import catalog, mission_app, run_app, sitl_app
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -81,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sitl_app.add_parser(sub)
     run_app.add_parsers(sub)
+    mission_app.add_parsers(sub)
 
     from autonomy.strategies import STRATEGIES
 
