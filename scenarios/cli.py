@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 from rich.console import Console
 from rich.table import Table
 
-from scenarios import catalog
+from scenarios import catalog, plume_plot
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -61,6 +61,8 @@ def build_parser() -> argparse.ArgumentParser:
     show = scen_sub.add_parser("show", help="print every parameter of a scenario, with units")
     show.add_argument("scenario", help="name (s3), versioned id (s3-v1) or path to a TOML file")
     show.set_defaults(handler=_scenarios_show)
+
+    plume_plot.add_parser(sub)
     return parser
 
 
