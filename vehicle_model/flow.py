@@ -15,9 +15,10 @@ are interpolated linearly along the edges. Inside, both components obey
 integrated with explicit Euler on the grid: centred differences (as Farrell's and pompy's
 code) wherever the cell Peclet number ``|u| dx / (K/2)`` is at most 2, upwind advection where
 it is larger, and sub-steps short enough that every update is a convex combination of old
-values, so the field stays bounded for any K >= 0 and any step. The noise is integrated exactly (the transition
-matrix and the noise covariance of the linear SDE over ``dt``), so its statistics do not
-depend on the step.
+values, so the field stays bounded for any K >= 0 and any step. The noise is integrated
+exactly (the transition matrix and the noise covariance of the linear SDE over ``dt``), so
+its statistics do not depend on the step. The fast part of the boundary noise does not reach
+far inside: the interior low-passes it.
 
 The dam swing (``FlowParams.swing_period_s > 0``) moves the mean speed of the boundary
 drive sinusoidally between ``speed_min_mps`` and ``speed_max_mps`` with a random phase; the
@@ -77,7 +78,8 @@ class FlowState:
         return np.linspace(self.domain.y_min_m, self.domain.y_max_m, self.params.grid_ny)
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
+def freeze(a: np.ndarray) -> np.ndarray:
+    """Make ``a`` read-only (states are immutable) and return it."""
     a.flags.writeable = False
     return a
 
@@ -123,7 +125,7 @@ def noise_transition(dt_s: float, damping: float, freq_radps: float, gain: float
     l21 = cov[1, 0] / l11 if l11 > 0 else 0.0
     l22 = math.sqrt(max(cov[1, 1] - l21 * l21, 0.0))
     chol = np.array([[l11, 0.0], [l21, l22]])
-    return _frozen(phi), _frozen(chol)
+    return freeze(phi), freeze(chol)
 
 
 def init_flow(domain: Domain, flow: FlowParams, rng: np.random.Generator) -> FlowState:
@@ -140,7 +142,7 @@ def init_flow(domain: Domain, flow: FlowParams, rng: np.random.Generator) -> Flo
     u = np.full((flow.grid_nx, flow.grid_ny), mean_u)
     v = np.full((flow.grid_nx, flow.grid_ny), mean_v)
     _set_boundary(u, v, noise, mean_u, mean_v)
-    return FlowState(0.0, _frozen(u), _frozen(v), _frozen(noise), phase, domain, flow)
+    return FlowState(0.0, freeze(u), freeze(v), freeze(noise), phase, domain, flow)
 
 
 def step_flow(state: FlowState, dt_s: float, rng: np.random.Generator) -> FlowState:
@@ -161,11 +163,11 @@ def flow_step_inputs(state: FlowState, dt_s: float) -> tuple:
     phi, chol = noise_transition(float(dt_s), p.noise_damping, p.noise_freq_radps, p.noise_gain)
     mean_u, mean_v = mean_velocity(p, state.time_s + dt_s, state.swing_phase_rad)
     return (state.u_mps, state.v_mps, state.noise, phi, chol, mean_u, mean_v, float(dt_s),
-            0.5 * p.kx_m2ps, 0.5 * p.ky_m2ps, state.grid_dx_m, state.grid_dy_m)
+            0.5 * p.kx_m2ps, 0.5 * p.ky_m2ps, state.geometry[2], state.geometry[3])
 
 
 def flow_state_after(state: FlowState, dt_s: float, u: np.ndarray, v: np.ndarray, noise: np.ndarray) -> FlowState:
-    return FlowState(state.time_s + dt_s, _frozen(u), _frozen(v), _frozen(noise), state.swing_phase_rad,
+    return FlowState(state.time_s + dt_s, freeze(u), freeze(v), freeze(noise), state.swing_phase_rad,
                      state.domain, state.params)
 
 
@@ -183,13 +185,10 @@ def current_at(state: FlowState, x_m, y_m):
 
 
 def _sample(state: FlowState, x_m, y_m, bank_fraction: float):
-    x0, y0, dx, dy, y_mid, half_width = state.geometry
     if isinstance(x_m, float | int) and isinstance(y_m, float | int):
-        return _velocity_one(state.u_mps, state.v_mps, float(x_m), float(y_m), x0, y0, dx, dy, bank_fraction,
-                             y_mid, half_width)
+        return _velocity_one(state.u_mps, state.v_mps, float(x_m), float(y_m), *state.geometry, bank_fraction)
     x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
-    u, v = _velocity_many(state.u_mps, state.v_mps, x.ravel(), y.ravel(), x0, y0, dx, dy, bank_fraction,
-                          y_mid, half_width)
+    u, v = _velocity_many(state.u_mps, state.v_mps, x.ravel(), y.ravel(), *state.geometry, bank_fraction)
     if x.ndim == 0:
         return float(u[0]), float(v[0])
     return u.reshape(x.shape), v.reshape(x.shape)
@@ -240,7 +239,6 @@ def _interior_substeps(u, v, dt, dif_x, dif_y, dx, dy):
 
     A sub-step h with ``h (|u|/dx + |v|/dy + 2 D_x/dx^2 + 2 D_y/dy^2) <= 1`` makes each update a
     convex combination of old values, so the field obeys a maximum principle and cannot blow up.
-    Returns the number of sub-steps.
     """
     nx, ny = u.shape
     umax = 0.0
@@ -270,7 +268,6 @@ def _interior_substeps(u, v, dt, dif_x, dif_y, dx, dy):
             for j in range(1, ny - 1):
                 u[i, j] += h * du[i, j]
                 v[i, j] += h * dv[i, j]
-    return n_sub
 
 
 @njit(cache=True)
@@ -291,7 +288,7 @@ def flow_step_kernel(u0, v0, noise0, phi, chol, mean_u, mean_v, dt, dif_x, dif_y
 
 
 @njit(cache=True, inline="always")
-def bilinear(u, v, x, y, x0, y0, dx, dy, bank_fraction, y_mid, half_width):
+def bilinear(u, v, x, y, x0, y0, dx, dy, y_mid, half_width, bank_fraction):
     """Field at (x, y), clipped to the grid, times the bank profile ``1 - f * eta^2``."""
     nx, ny = u.shape
     fx = min(max((x - x0) / dx, 0.0), nx - 1.0)
@@ -315,14 +312,14 @@ def bilinear(u, v, x, y, x0, y0, dx, dy, bank_fraction, y_mid, half_width):
 
 
 @njit(cache=True)
-def _velocity_one(u, v, x, y, x0, y0, dx, dy, bank_fraction, y_mid, half_width):
-    return bilinear(u, v, x, y, x0, y0, dx, dy, bank_fraction, y_mid, half_width)
+def _velocity_one(u, v, x, y, x0, y0, dx, dy, y_mid, half_width, bank_fraction):
+    return bilinear(u, v, x, y, x0, y0, dx, dy, y_mid, half_width, bank_fraction)
 
 
 @njit(cache=True)
-def _velocity_many(u, v, xs, ys, x0, y0, dx, dy, bank_fraction, y_mid, half_width):
+def _velocity_many(u, v, xs, ys, x0, y0, dx, dy, y_mid, half_width, bank_fraction):
     out_u = np.empty(xs.size)
     out_v = np.empty(xs.size)
     for k in range(xs.size):
-        out_u[k], out_v[k] = bilinear(u, v, xs[k], ys[k], x0, y0, dx, dy, bank_fraction, y_mid, half_width)
+        out_u[k], out_v[k] = bilinear(u, v, xs[k], ys[k], x0, y0, dx, dy, y_mid, half_width, bank_fraction)
     return out_u, out_v

@@ -70,12 +70,6 @@ class PlumeState:
         return self.n_filaments * self.filament_mass_g
 
 
-def _frozen(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
-    for a in arrays:
-        a.flags.writeable = False
-    return arrays
-
-
 def init_plume(domain: Domain, source: Source, flow_params: FlowParams, plume_params: PlumeParams,
                rng: np.random.Generator) -> PlumeState:
     """An empty plume at time 0 over a freshly initialised flow (see :func:`flow.init_flow`)."""
@@ -84,7 +78,7 @@ def init_plume(domain: Domain, source: Source, flow_params: FlowParams, plume_pa
     if source.depth_m > domain.depth_m:
         raise ValueError(f"source.depth_m {source.depth_m} exceeds domain.depth_m {domain.depth_m}")
     flow = flow_mod.init_flow(domain, flow_params, rng)
-    empty = _frozen(*(np.empty(0) for _ in range(4)))
+    empty = [flow_mod.freeze(np.empty(0)) for _ in range(4)]
     mass = source.release_rate_gps / plume_params.filament_rate_hz
     return PlumeState(0.0, flow, *empty, 0.0, 0.0, mass, source, plume_params)
 
@@ -110,7 +104,7 @@ def step(state: PlumeState, dt_s: float, rng: np.random.Generator) -> PlumeState
             "(or lower plume.filament_rate_hz)")
     m = state.filament_mass_g
     return PlumeState(
-        state.time_s + dt_s, flow_mod.flow_state_after(f, dt_s, u, v, noise), *_frozen(x, y, z, r2),
+        state.time_s + dt_s, flow_mod.flow_state_after(f, dt_s, u, v, noise), *map(flow_mod.freeze, (x, y, z, r2)),
         state.released_g + n_new * m, state.removed_g + n_out * m, m, s, p,
     )
 
@@ -182,16 +176,15 @@ def _step_kernel(x, y, z, r2, x0, y0, dx, dy, y_mid, half_width, bank_fraction, 
                  src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink, gamma, flow_inputs, rng):
     """One plume step in one call: the filaments in the flow at the start of the step, then the flow."""
     ox, oy, oz, orr, n_new, n_out = _move_filaments(
-        x, y, z, r2, flow_inputs[0], flow_inputs[1], x0, y0, dx, dy, bank_fraction, y_mid, half_width,
+        x, y, z, r2, flow_inputs[0], flow_inputs[1], x0, y0, dx, dy, y_mid, half_width, bank_fraction,
         x1, y1, depth, src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink, gamma, rng)
     u, v, noise = flow_step_kernel(*flow_inputs, rng)
     return ox, oy, oz, orr, n_new, n_out, u, v, noise
 
 
 @njit(cache=True)
-def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, bank_fraction, y_mid, half_width,
-                    x1, y1, depth, src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink,
-                    gamma, rng):
+def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, y_mid, half_width, bank_fraction, x1, y1, depth,
+                    src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink, gamma, rng):
     n_new = rng.poisson(mean_new)
     n = x.size
     ox = np.empty(n + n_new)
@@ -202,7 +195,7 @@ def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, bank_fraction, y_mid, h
     walk_z = sigma_z * math.sqrt(dt)
     k = 0
     for i in range(n):
-        u, v = bilinear(ug, vg, x[i], y[i], x0, y0, dx, dy, bank_fraction, y_mid, half_width)
+        u, v = bilinear(ug, vg, x[i], y[i], x0, y0, dx, dy, y_mid, half_width, bank_fraction)
         xi = x[i] + u * dt + walk * rng.standard_normal()
         yi = y[i] + v * dt + walk * rng.standard_normal()
         zi = z[i] + w_sink * dt
@@ -214,7 +207,7 @@ def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, bank_fraction, y_mid, h
             oz[k] = zi if 0.0 <= zi <= depth else _reflect(zi, depth)
             orr[k] = r2[i] + gamma * dt
             k += 1
-    u_src, v_src = bilinear(ug, vg, src_x, src_y, x0, y0, dx, dy, bank_fraction, y_mid, half_width)
+    u_src, v_src = bilinear(ug, vg, src_x, src_y, x0, y0, dx, dy, y_mid, half_width, bank_fraction)
     for _ in range(n_new):
         age = rng.random() * dt
         root = math.sqrt(age)
