@@ -11,7 +11,7 @@ import py_trees
 from rich.console import Console
 from rich.table import Table
 
-from scenarios import catalog, mission_app, run_app, sitl_app
+from scenarios import catalog, mission_app, plume_plot, run_app, sitl_app
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -79,6 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("scenario", help="name (s3), versioned id (s3-v1) or path to a TOML file")
     show.set_defaults(handler=_scenarios_show)
 
+    plume_plot.add_parser(sub)
     sitl_app.add_parser(sub)
     run_app.add_parsers(sub)
     mission_app.add_parsers(sub)
