@@ -43,6 +43,17 @@ class SearchParams:
                                        min=-2 * math.pi, max=2 * math.pi)
     )
     agent_speed_mps: float = field(default=0.5, metadata=spec("speed between goals", "m/s", gt=0))
+    miss_probability: float = field(
+        default=0.1, metadata=spec("censored likelihood: chance P_m that the plume is there but unseen", "",
+                                   gt=0, max=1)
+    )
+    roughening: float = field(
+        default=0.1, metadata=spec("resampling jitter per weighted standard deviation of each theta component", "",
+                                   min=0, max=1)
+    )
+    roughening_floor: float = field(
+        default=1e-4, metadata=spec("smallest resampling jitter, per width of each prior range", "", gt=0, max=0.1)
+    )
 
     def __post_init__(self) -> None:
         for name in ("prior_x_m", "prior_y_m", "prior_q_gps", "prior_dy_m2ps", "prior_dz_m2ps"):

@@ -1,0 +1,337 @@
+"""Particle filter over the source parameters theta = [x_s, y_s, Q, D_y, D_z].
+
+``N`` particles are drawn from the uniform prior of :class:`autonomy.config.SearchParams` (the
+paper's Table 1) and weighted by every accepted 2 Hz reading. Likelihoods, each up to a factor
+common to all particles:
+
+- ``"gaussian"`` (the paper's): ``p(z | theta) ~ exp(-(z - C(theta))^2 / (2 sigma_m^2))``;
+- ``"censored"``: a reading below ``tau_d`` counts only as "no detection",
+  ``p = P_m + (1 - P_m) Phi((tau_d - C) / sigma_m)`` (the plume may be there but unseen with
+  probability ``P_m``); readings at or above ``tau_d`` use the Gaussian.
+
+Weights live as log-weights. One update adds to each log-weight its log-likelihood relative to
+that of a particle predicting ``C = 0``, so particles that cannot see the reading (upstream of the
+agent, or far crosswind) get exactly 0 and are skipped: a cheap upper bound of C rules out every
+particle whose change would be below ``DELTA_SKIP``. The linear weights ``exp(logw - shift)`` are
+refreshed only where a log-weight changed, and the whole cloud is re-based only when the weights
+drift towards overflow or underflow ("lazy normalisation"). When the effective sample size falls
+below ``resample_ess_fraction * N`` the cloud is resampled systematically; every duplicate copy of
+a particle is moved by a Gaussian jitter (roughening) of ``roughening`` weighted standard
+deviations per component, never less than ``roughening_floor`` of the prior width, reflected into
+the prior box, so the cloud never collapses to one point.
+
+All randomness comes from the numpy ``Generator`` given at construction (numba draws from it
+inside the kernels with numpy's own stream), so a run is reproducible bit for bit. Readings that
+are NaN, infinite or negative are rejected and counted, not applied.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from autonomy.belief.batch_exp import exp_batch
+from autonomy.belief.gaussian_plume import (
+    FLUSH,
+    K_THICK_C,
+    K_THIN_C,
+    PlumeKernel,
+    plume_evaluate,
+    plume_prepare,
+    plume_select,
+)
+from autonomy.config import SearchParams
+
+LIKELIHOODS: tuple[str, ...] = ("gaussian", "censored")
+DELTA_SKIP = 1e-12
+"""A particle whose log-weight would change by less than this is not updated."""
+_REBASE_HIGH = 1e100  # the linear weights are re-based on the log-weights when their sum leaves this range
+_REBASE_LOW = 1e-100
+_INV_SQRT_2PI = 0.3989422804014327
+
+# Layout of the parameter vector handed to the kernel.
+P_SIGMA, P_TAU, P_PMISS, P_CENSORED, P_LOG_P0 = range(5)
+N_PARAMS = 5
+# Layout of the state vector.
+S_SHIFT, S_SUM_W, S_SUM_W2 = range(3)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz", "contract"})
+def weight_sums(w: np.ndarray, state: np.ndarray) -> None:
+    """Store sum(w) and sum(w^2) in ``state`` (a vectorised reduction)."""
+    s1 = 0.0
+    s2 = 0.0
+    for i in range(w.shape[0]):
+        s1 += w[i]
+        s2 += w[i] * w[i]
+    state[S_SUM_W] = s1
+    state[S_SUM_W2] = s2
+
+
+@njit(cache=True, error_model="numpy")
+def rebase(logw: np.ndarray, w: np.ndarray, state: np.ndarray, xs: np.ndarray, bits: np.ndarray) -> None:
+    """Recompute every linear weight ``exp(logw - shift)`` with ``shift`` the largest log-weight."""
+    n = logw.shape[0]
+    shift = logw.max()
+    state[S_SHIFT] = shift
+    for i in range(n):
+        xs[i] = logw[i] - shift
+    exp_batch(xs, n, bits)
+    w[:] = xs[:n]
+    weight_sums(w, state)
+
+
+@njit(cache=True, error_model="numpy")
+def censored_gain(c: float, par: np.ndarray) -> float:
+    """log p(no detection | C = c) - log p(no detection | C = 0) of the censored likelihood."""
+    pm = par[P_PMISS]
+    p = pm + (1.0 - pm) * 0.5 * math.erfc((c - par[P_TAU]) / (par[P_SIGMA] * math.sqrt(2.0)))
+    return math.log(p) - par[P_LOG_P0]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _apply_gains(ids: np.ndarray, gains: np.ndarray, count: int, shift: float, logw: np.ndarray, w: np.ndarray,
+                 llh: np.ndarray, xs: np.ndarray, bits: np.ndarray) -> None:
+    for t in range(count):
+        i = ids[t]
+        lw = logw[i] + gains[t]
+        logw[i] = lw
+        llh[i] += gains[t]
+        xs[t] = lw - shift
+    exp_batch(xs, count, bits)
+    for t in range(count):
+        w[ids[t]] = xs[t]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _gains(c: np.ndarray, count: int, z: float, censored: bool, par: np.ndarray) -> None:
+    """Replace the concentrations ``c[:count]`` by their log-likelihood gains."""
+    if censored:
+        for t in range(count):
+            c[t] = censored_gain(c[t] if c[t] > FLUSH else 0.0, par)
+    else:
+        half_inv_var = 1.0 / (2.0 * par[P_SIGMA] * par[P_SIGMA])
+        for t in range(count):
+            ct = c[t] if c[t] > FLUSH else 0.0
+            c[t] = ct * (2.0 * z - ct) * half_inv_var
+
+
+@njit(cache=True, error_model="numpy")
+def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: float, sin_d: float, k: np.ndarray,
+                      img_d2: np.ndarray, coef: np.ndarray, geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray,
+                      thick_i: np.ndarray, xs: np.ndarray, bits: np.ndarray, logw: np.ndarray, w: np.ndarray,
+                      llh: np.ndarray, state: np.ndarray) -> int:
+    """Apply one reading ``z`` taken at ``(x, y)`` and refresh the weight sums; returns how many particles
+    could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s."""
+    sigma = par[P_SIGMA]
+    censored = par[P_CENSORED] > 0.0 and z < par[P_TAU]
+    # |gain| <= ub * (lin + quad * ub) for every C <= ub
+    if censored:
+        pm = par[P_PMISS]
+        lin, quad = (1.0 - pm) * _INV_SQRT_2PI / (sigma * pm), 0.0
+    else:
+        lin, quad = z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
+    plume_prepare(x, y, cos_d, sin_d, k, geo, bits)
+    n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, pack, thin_i, thick_i)
+    plume_evaluate(n_thin, n_thick, pack, img_d2, coef, xs, bits)
+    shift = state[S_SHIFT]
+    for ids, c, count in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
+        _gains(c, count, z, censored, par)
+        _apply_gains(ids, c, count, shift, logw, w, llh, xs, bits)
+    weight_sums(w, state)
+    if not _REBASE_LOW <= state[S_SUM_W] <= _REBASE_HIGH:
+        rebase(logw, w, state, xs, bits)
+    return n_thin + n_thick
+
+
+@njit(cache=True, error_model="numpy")
+def systematic_parents(w: np.ndarray, u: float, parent: np.ndarray) -> None:
+    """Systematic resampling: ``parent[m]`` is the first index whose cumulative weight reaches
+    ``(u + m) * sum(w) / N``, never a particle of zero weight; ``u`` in [0, 1)."""
+    n = w.shape[0]
+    total = 0.0
+    last = 0
+    for i in range(n):
+        total += w[i]
+        if w[i] > 0.0:
+            last = i
+    step = total / n
+    j = 0
+    cum = w[0]
+    for m in range(n):
+        target = (u + m) * step
+        while cum < target and j < last:
+            j += 1
+            cum += w[j]
+        parent[m] = j
+
+
+@njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz", "contract"})
+def jitter_scales(theta: np.ndarray, w: np.ndarray, rough: float, floor_sd: np.ndarray, out: np.ndarray) -> None:
+    """Roughening standard deviation per component: ``rough`` weighted standard deviations of ``theta``
+    (5, N), at least ``floor_sd``."""
+    n = w.shape[0]
+    total = 0.0
+    for i in range(n):
+        total += w[i]
+    for d in range(theta.shape[0]):
+        row = theta[d]
+        mean = 0.0
+        for i in range(n):
+            mean += w[i] * row[i]
+        mean /= total
+        var = 0.0
+        for i in range(n):
+            var += w[i] * (row[i] - mean) * (row[i] - mean)
+        out[d] = max(rough * math.sqrt(var / total), floor_sd[d])
+
+
+@njit(cache=True, error_model="numpy")
+def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator, sd: np.ndarray,
+             bounds: np.ndarray, parent: np.ndarray, theta_new: np.ndarray, llh_new: np.ndarray) -> None:
+    """Systematic resampling of ``theta`` (5, N) and ``llh`` in place by the weights ``w``, then a
+    Gaussian jitter of ``sd`` on every copy after the first of each parent, reflected into ``bounds``
+    ((2, 5): low, high). Draws one uniform, then 5 normals per jittered copy, copy by copy."""
+    n = w.shape[0]
+    n_dim = theta.shape[0]
+    systematic_parents(w, rng.random(), parent)
+    for m in range(n):
+        llh_new[m] = llh[parent[m]]
+    for d in range(n_dim):
+        row, new = theta[d], theta_new[d]
+        for m in range(n):
+            new[m] = row[parent[m]]
+    for m in range(1, n):
+        if parent[m] != parent[m - 1]:
+            continue
+        for d in range(n_dim):
+            lo, hi = bounds[0, d], bounds[1, d]
+            v = theta_new[d, m] + sd[d] * rng.standard_normal()
+            if v < lo:
+                v = 2.0 * lo - v
+            elif v > hi:
+                v = 2.0 * hi - v
+            theta_new[d, m] = min(max(v, lo), hi)
+    theta[:, :] = theta_new
+    llh[:] = llh_new
+
+
+class ParticleBelief:
+    """The belief ``b_t`` over theta: ``search.n_particles`` weighted particles.
+
+    ``water_depth_m``, ``sensor_depth_m`` and ``source_depth_m`` (below the surface) fix the vertical
+    geometry of the plume model; the flow speed and direction are ``search.flow_speed_mps`` and
+    ``search.flow_direction_rad``. ``rng`` is the episode's "filter" generator.
+    """
+
+    def __init__(self, search: SearchParams, *, water_depth_m: float, sensor_depth_m: float, source_depth_m: float,
+                 rng: np.random.Generator, likelihood: str = "gaussian") -> None:
+        if likelihood not in LIKELIHOODS:
+            raise ValueError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got {likelihood!r}")
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        n = search.n_particles
+        self._plume = PlumeKernel(n, flow_speed_mps=search.flow_speed_mps, flow_direction_rad=search.flow_direction_rad,
+                                  water_depth_m=water_depth_m, sensor_depth_m=sensor_depth_m,
+                                  source_depth_m=source_depth_m)
+        self.search = search
+        self.water_depth_m = float(water_depth_m)
+        self.sensor_depth_m = float(sensor_depth_m)
+        self.source_depth_m = float(source_depth_m)
+        self.likelihood = likelihood
+        self._rng = rng
+        self._bounds = np.array([search.prior_x_m, search.prior_y_m, search.prior_q_gps, search.prior_dy_m2ps,
+                                 search.prior_dz_m2ps], dtype=np.float64).T.copy()
+        self._floor_sd = search.roughening_floor * (self._bounds[1] - self._bounds[0])
+        self._theta = np.empty((5, n))
+        for d in range(5):
+            self._theta[d] = rng.uniform(self._bounds[0, d], self._bounds[1, d], n)
+        self._plume.set_particles(self._theta)
+        par = np.zeros(N_PARAMS)
+        par[P_SIGMA], par[P_TAU], par[P_PMISS] = search.sigma_m_gpm3, search.tau_d_gpm3, search.miss_probability
+        par[P_CENSORED] = 1.0 if likelihood == "censored" else 0.0
+        pm = search.miss_probability
+        par[P_LOG_P0] = math.log(pm + (1.0 - pm) * 0.5 * math.erfc(-search.tau_d_gpm3 / (search.sigma_m_gpm3
+                                                                                         * math.sqrt(2.0))))
+        self._par = par
+        self._ess_min = search.resample_ess_fraction * n
+        self._logw = np.zeros(n)
+        self._w = np.ones(n)
+        self._llh = np.zeros(n)
+        self._state = np.array([0.0, float(n), float(n)])
+        self._parent = np.empty(n, dtype=np.int64)
+        self._theta_new = np.empty((5, n))
+        self._llh_new = np.empty(n)
+        self._sd = np.empty(5)
+        self.n_updates = 0
+        self.n_rejected = 0
+        self.n_resamples = 0
+        self.n_seen_last = 0
+        """How many particles could see the last accepted reading (were updated by it)."""
+
+    # ------------------------------------------------------------------ state, read-only
+
+    @property
+    def n_particles(self) -> int:
+        return self._theta.shape[1]
+
+    @property
+    def particles(self) -> np.ndarray:
+        """(N, 5) read-only view of the particles, columns [x_s, y_s, Q, D_y, D_z]."""
+        view = self._theta.T
+        view.flags.writeable = False
+        return view
+
+    @property
+    def weights(self) -> np.ndarray:
+        """Normalised weights (a fresh read-only array summing to 1)."""
+        out = self._w / self._state[S_SUM_W]
+        out.flags.writeable = False
+        return out
+
+    @property
+    def log_likelihoods(self) -> np.ndarray:
+        """Each particle's log-likelihood of all accepted readings, relative to a particle that predicts
+        no tracer anywhere; resampled copies inherit their parent's. A read-only view."""
+        view = self._llh.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def ess(self) -> float:
+        """Effective sample size (sum w)^2 / sum w^2."""
+        return float(self._state[S_SUM_W] ** 2 / self._state[S_SUM_W2])
+
+    # ------------------------------------------------------------------ update
+
+    def update(self, x_m: float, y_m: float, concentration_gpm3: float) -> bool:
+        """Weight the particles by one reading taken at ``(x_m, y_m)``; resample when the ESS is low.
+        Returns False (and counts it in ``n_rejected``) for a NaN, infinite or negative reading."""
+        z = float(concentration_gpm3)
+        if not (math.isfinite(z) and z >= 0.0):
+            self.n_rejected += 1
+            return False
+        x, y = float(x_m), float(y_m)
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"update: agent position must be finite, got ({x_m!r}, {y_m!r})")
+        p = self._plume
+        self.n_seen_last = likelihood_update(x, y, z, self._par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo,
+                                             p.pack, p.thin_i, p.thick_i, p.xs, p.bits, self._logw, self._w,
+                                             self._llh, self._state)
+        self.n_updates += 1
+        state = self._state
+        if state[S_SUM_W] * state[S_SUM_W] < self._ess_min * state[S_SUM_W2]:
+            self._resample()
+        return True
+
+    def _resample(self) -> None:
+        jitter_scales(self._theta, self._w, self.search.roughening, self._floor_sd, self._sd)
+        resample(self._theta, self._llh, self._w, self._rng, self._sd, self._bounds, self._parent,
+                 self._theta_new, self._llh_new)
+        self._plume.set_particles(self._theta)
+        self._logw[:] = 0.0
+        self._w[:] = 1.0
+        self._state[:] = (0.0, float(self.n_particles), float(self.n_particles))
+        self.n_resamples += 1
