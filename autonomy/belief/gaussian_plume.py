@@ -45,7 +45,11 @@ TAIL_EXPONENT = 39.0
 N_SERIES = int(math.floor(math.sqrt(2 * TAIL_EXPONENT) / (math.pi * SWITCH_SIGMA_FRACTION))) + 1
 """Terms k = 1..N_SERIES of the cosine series: beyond, ``q^(k^2) < exp(-TAIL_EXPONENT)`` for a thick plume."""
 FLUSH = 1e-150
-"""Series terms and concentrations (g/m^3) below this count as 0 (no subnormal arithmetic)."""
+"""Concentrations (g/m^3) below this count as 0 in the likelihood (no subnormal arithmetic)."""
+SERIES_Q6 = 4.7e-9
+"""q above which terms k = 2..6 of the series are summed (q^36 > 1e-300)."""
+SERIES_Q7 = 0.29
+"""q above which terms k >= 7 are summed (q^225 > 1e-121); a thick plume has q < 0.82."""
 A_MIN_M = 1e-6
 """Downstream distances in (0, 1 um) are taken as 1 um: the point source is singular at itself."""
 
@@ -65,7 +69,8 @@ def check_geometry(flow_speed_mps: float, water_depth_m: float, sensor_depth_m: 
             raise ValueError(f"{name} must lie in [0, water_depth_m = {water_depth_m}], got {value!r}")
 
 
-def _as_theta(theta: np.ndarray) -> np.ndarray:
+def as_theta(theta: np.ndarray) -> np.ndarray:
+    """``theta`` as a float (N, 5) array, checked: finite, D_y and D_z positive."""
     arr = np.asarray(theta, dtype=np.float64)
     if arr.ndim == 1:
         arr = arr[None, :]
@@ -86,7 +91,7 @@ def concentration_reference(x_m: float, y_m: float, theta: np.ndarray, *, flow_s
                             source_depth_m: float) -> np.ndarray:
     """The model by brute force: every image within 40 sigma_z, in plain numpy. The tests' oracle."""
     check_geometry(flow_speed_mps, water_depth_m, sensor_depth_m, source_depth_m)
-    th = _as_theta(theta)
+    th = as_theta(theta)
     u, depth, z, h = flow_speed_mps, water_depth_m, sensor_depth_m, source_depth_m
     dx, dy = x_m - th[:, X_S], y_m - th[:, Y_S]
     along = dx * math.cos(flow_direction_rad) + dy * math.sin(flow_direction_rad)
@@ -155,8 +160,8 @@ def particle_constants(theta_t: np.ndarray, flow_speed_mps: float, water_depth_m
 
 
 # Rows of PlumeKernel.geo, written by plume_prepare for every particle.
-G_A, G_INV_A, G_RSQRT_A, G_E, G_EXP_E, G_BOUND = range(6)
-N_GEO = 6
+G_A, G_INV_A, G_E, G_EXP_E, G_BOUND = range(5)
+N_GEO = 5
 # Rows of PlumeKernel.pack, written by plume_select for the selected particles only.
 K_THIN_E, K_THIN_KZA, K_THIN_C, K_THICK_Q, K_THICK_C = range(5)
 N_PACK = 5
@@ -197,67 +202,67 @@ class PlumeKernel:
 def plume_prepare(x: float, y: float, cos_d: float, sin_d: float, k: np.ndarray, geo: np.ndarray,
                   bits: np.ndarray) -> None:
     """For every particle, branch-free (vectorised), the rows G_* of ``geo``: ``a`` the downstream
-    distance of ``(x, y)`` (<= 0 upstream), ``1/a`` and ``1/sqrt(a)`` (``a`` clamped to ``A_MIN_M``), the
-    crosswind exponent E and ``exp(-E)``, and an upper bound of C: each image family sums to at most
-    its largest term plus its integral, so ``V <= 2 + sigma_z sqrt(2 pi) / H`` and
-    ``C <= exp(-E) (2 pimg / a + pf / sqrt(a))``."""
+    distance of ``(x, y)`` (<= 0 upstream), ``1/a`` (``a`` clamped to ``A_MIN_M``), the crosswind exponent
+    E and ``exp(-E)``, and an upper bound of C: each image family sums to at most its largest term plus
+    its integral, so ``V <= 2 + sigma_z sqrt(2 pi) / H`` and ``C <= exp(-E) (2 pimg / a + pf / sqrt(a))``,
+    with ``1 / sqrt(a) <= (1 + 1/a) / 2``."""
     xs, ys, ky, pimg, pf = k[C_XS], k[C_YS], k[C_KY], k[C_PIMG], k[C_PF]
-    a, inv_a, rsqrt_a, e, ex, bound = geo[G_A], geo[G_INV_A], geo[G_RSQRT_A], geo[G_E], geo[G_EXP_E], geo[G_BOUND]
+    a, inv_a, e, ex, bound = geo[G_A], geo[G_INV_A], geo[G_E], geo[G_EXP_E], geo[G_BOUND]
     n = xs.shape[0]
     for i in range(n):
         dx = x - xs[i]
         dy = y - ys[i]
         along = dx * cos_d + dy * sin_d
         c = dy * cos_d - dx * sin_d
-        r = 1.0 / math.sqrt(along if along > A_MIN_M else A_MIN_M)
-        ei = ky[i] * c * c * (r * r)
+        inv = 1.0 / (along if along > A_MIN_M else A_MIN_M)
+        ei = ky[i] * c * c * inv
         a[i] = along
-        inv_a[i] = r * r
-        rsqrt_a[i] = r
+        inv_a[i] = inv
         e[i] = ei
         ex[i] = -ei
     exp_batch(ex, n, bits)
     for i in range(n):
-        bound[i] = ex[i] * (2.0 * pimg[i] * inv_a[i] + pf[i] * rsqrt_a[i])
+        bound[i] = ex[i] * (2.0 * pimg[i] * inv_a[i] + 0.5 * pf[i] * (1.0 + inv_a[i]))
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def plume_select(k: np.ndarray, geo: np.ndarray, lin: float, quad: float, threshold: float, pack: np.ndarray,
-                 thin_i: np.ndarray, thick_i: np.ndarray) -> tuple[int, int]:
-    """Select the downstream particles whose bound ``ub`` has ``ub * (lin + quad * ub) > threshold``
-    (``threshold < 0``: every downstream particle) and pack what :func:`plume_evaluate` needs into
-    contiguous rows K_*, thin plumes (``a <= asw``) and thick ones apart. Branch-free; returns
-    ``(n_thin, n_thick)``, the particles being ``thin_i[:n_thin]`` and ``thick_i[:n_thick]``."""
-    kz, pimg, pf, gq, asw = k[C_KZ], k[C_PIMG], k[C_PF], k[C_GQ], k[C_ASW]
-    a, inv_a, rsqrt_a, e, ex, ub = geo[G_A], geo[G_INV_A], geo[G_RSQRT_A], geo[G_E], geo[G_EXP_E], geo[G_BOUND]
-    thin_e, thin_kza, thin_c = pack[K_THIN_E], pack[K_THIN_KZA], pack[K_THIN_C]
-    thick_q, thick_c = pack[K_THICK_Q], pack[K_THICK_C]
+def plume_select(k: np.ndarray, geo: np.ndarray, lin: float, quad: float, threshold: float, thin_i: np.ndarray,
+                 thick_i: np.ndarray) -> tuple[int, int]:
+    """The downstream particles whose bound ``ub`` has ``ub * (lin + quad * ub) > threshold``
+    (``threshold < 0``: every downstream particle), thin plumes (``a <= asw``) into ``thin_i`` and
+    thick ones into ``thick_i``. Branch-free; returns ``(n_thin, n_thick)``."""
+    asw = k[C_ASW]
+    a, ub = geo[G_A], geo[G_BOUND]
     n_thin = 0
     n_thick = 0
     for i in range(a.shape[0]):
         keep = (a[i] > 0.0) & (ub[i] * (lin + quad * ub[i]) > threshold)
         thick = a[i] > asw[i]
         thin_i[n_thin] = i
-        thin_e[n_thin] = e[i]
-        thin_kza[n_thin] = kz[i] * inv_a[i]
-        thin_c[n_thin] = pimg[i] * inv_a[i]
-        n_thin += keep & ~thick
         thick_i[n_thick] = i
-        thick_q[n_thick] = -gq[i] * a[i]
-        thick_c[n_thick] = pf[i] * rsqrt_a[i] * ex[i]
+        n_thin += keep & ~thick
         n_thick += keep & thick
     return n_thin, n_thick
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def plume_evaluate(n_thin: int, n_thick: int, pack: np.ndarray, img_d2: np.ndarray, coef: np.ndarray,
-                   xs: np.ndarray, bits: np.ndarray) -> None:
-    """The concentrations of the packed particles, into ``pack[K_THIN_C, :n_thin]`` and
-    ``pack[K_THICK_C, :n_thick]``. Contiguous, fixed-length loops (vectorised): ``len(img_d2)`` exps per
-    thin plume, one per thick one (``q``, then N_SERIES multiply-adds)."""
+def plume_evaluate(n_thin: int, n_thick: int, thin_i: np.ndarray, thick_i: np.ndarray, k: np.ndarray,
+                   geo: np.ndarray, img_d2: np.ndarray, coef: np.ndarray, pack: np.ndarray, xs: np.ndarray,
+                   bits: np.ndarray) -> None:
+    """The concentrations of the particles ``thin_i[:n_thin]`` and ``thick_i[:n_thick]`` (selected by
+    :func:`plume_select`) into ``pack[K_THIN_C, :n_thin]`` and ``pack[K_THICK_C, :n_thick]``. Their
+    inputs are first gathered into contiguous rows; then fixed-length loops (vectorised) with
+    ``len(img_d2)`` exps per thin plume and one per thick one (``q``, then N_SERIES multiply-adds)."""
+    kz, pimg, pf, gq = k[C_KZ], k[C_PIMG], k[C_PF], k[C_GQ]
+    a, inv_a, e, ex = geo[G_A], geo[G_INV_A], geo[G_E], geo[G_EXP_E]
     thin_e, thin_kza, thin_c = pack[K_THIN_E], pack[K_THIN_KZA], pack[K_THIN_C]
     thick_q, thick_c = pack[K_THICK_Q], pack[K_THICK_C]
     # thin plumes: pimg / a * sum_j exp(-E - kz d_j^2 / a), laid out image-major
+    for t in range(n_thin):
+        i = thin_i[t]
+        thin_e[t] = e[i]
+        thin_kza[t] = kz[i] * inv_a[i]
+        thin_c[t] = pimg[i] * inv_a[i]
     n_d = img_d2.shape[0]
     for s in range(n_d):
         for t in range(n_thin):
@@ -268,20 +273,38 @@ def plume_evaluate(n_thin: int, n_thick: int, pack: np.ndarray, img_d2: np.ndarr
             xs[t] += xs[s * n_thin + t]
     for t in range(n_thin):
         thin_c[t] *= xs[t]
-    # thick plumes: pf exp(-E) / sqrt(a) * F(q); q^(k^2) by q^((k+1)^2) = q^(k^2) q^(2k+1), each factor
-    # flushed below FLUSH so that every product is a normal number
+    # thick plumes: pf exp(-E) / sqrt(a) * F(q)
+    for t in range(n_thick):
+        i = thick_i[t]
+        thick_q[t] = -gq[i] * a[i]
+        thick_c[t] = pf[i] * math.sqrt(inv_a[i]) * ex[i]
     exp_batch(thick_q, n_thick, bits)
     for t in range(n_thick):
-        q = thick_q[t]
-        q2 = q * q if q > FLUSH else 0.0
-        step = q2 * q if q2 > FLUSH else 0.0
-        qk2 = q
-        f = 1.0 + coef[0] * q
-        for s in range(1, N_SERIES):
-            qk2 = qk2 * step if qk2 > FLUSH else 0.0
-            step = step * q2 if step > FLUSH else 0.0
-            f += coef[s] * qk2
-        thick_c[t] *= f
+        thick_c[t] *= series(thick_q[t], coef)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, inline="always")
+def series(q: float, coef: np.ndarray) -> float:
+    """``F(q) = 1 + sum_{k=1}^{N_SERIES} coef[k-1] q^(k^2)`` for ``0 <= q < 0.82`` (a thick plume), with
+    ``q^((k+1)^2) = q^(k^2) q^(2k+1)``. Branch-free and free of subnormal numbers: terms k = 2..6 only
+    from q > SERIES_Q6 (else q^4 < 1e-33), terms k >= 7 only from q > SERIES_Q7 (else q^49 < 1e-26),
+    so every product stays above 1e-300."""
+    f = 1.0 + coef[0] * q
+    qk2 = q if q > SERIES_Q6 else 0.0
+    q2 = qk2 * qk2
+    step = q2 * qk2
+    for s in range(1, 6):
+        qk2 *= step
+        step *= q2
+        f += coef[s] * qk2
+    keep = 1.0 if q > SERIES_Q7 else 0.0
+    qk2 *= keep
+    step *= keep
+    for s in range(6, N_SERIES):
+        qk2 *= step
+        step *= q2
+        f += coef[s] * qk2
+    return f
 
 
 @njit(cache=True, error_model="numpy")
@@ -289,8 +312,8 @@ def _concentration_all(x: float, y: float, cos_d: float, sin_d: float, k: np.nda
                        coef: np.ndarray, geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray,
                        thick_i: np.ndarray, xs: np.ndarray, bits: np.ndarray, out: np.ndarray) -> None:
     plume_prepare(x, y, cos_d, sin_d, k, geo, bits)
-    n_thin, n_thick = plume_select(k, geo, 0.0, 0.0, -1.0, pack, thin_i, thick_i)
-    plume_evaluate(n_thin, n_thick, pack, img_d2, coef, xs, bits)
+    n_thin, n_thick = plume_select(k, geo, 0.0, 0.0, -1.0, thin_i, thick_i)
+    plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
     out[:] = 0.0
     for t in range(n_thin):
         out[thin_i[t]] = pack[K_THIN_C, t]
@@ -302,7 +325,7 @@ def concentration(x_m: float, y_m: float, theta: np.ndarray, *, flow_speed_mps: 
                   water_depth_m: float, sensor_depth_m: float, source_depth_m: float) -> np.ndarray:
     """Concentration (g/m^3) at the sensor at ``(x_m, y_m)`` for each row ``[x_s, y_s, Q, D_y, D_z]`` of
     ``theta`` (shape (N, 5) or (5,)); returns shape (N,). The numba kernel; see the module docstring."""
-    th = _as_theta(theta)
+    th = as_theta(theta)
     kernel = PlumeKernel(th.shape[0], flow_speed_mps=flow_speed_mps, flow_direction_rad=flow_direction_rad,
                          water_depth_m=water_depth_m, sensor_depth_m=sensor_depth_m, source_depth_m=source_depth_m)
     kernel.set_particles(np.ascontiguousarray(th.T))

@@ -38,6 +38,7 @@ from autonomy.belief.gaussian_plume import (
     K_THICK_C,
     K_THIN_C,
     PlumeKernel,
+    as_theta,
     plume_evaluate,
     plume_prepare,
     plume_select,
@@ -134,8 +135,8 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
     else:
         lin, quad = z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
     plume_prepare(x, y, cos_d, sin_d, k, geo, bits)
-    n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, pack, thin_i, thick_i)
-    plume_evaluate(n_thin, n_thick, pack, img_d2, coef, xs, bits)
+    n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
+    plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
     shift = state[S_SHIFT]
     for ids, c, count in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
         _gains(c, count, z, censored, par)
@@ -233,6 +234,7 @@ class ParticleBelief:
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         n = search.n_particles
+        self._kernels: dict[int, PlumeKernel] = {}
         self._plume = PlumeKernel(n, flow_speed_mps=search.flow_speed_mps, flow_direction_rad=search.flow_direction_rad,
                                   water_depth_m=water_depth_m, sensor_depth_m=sensor_depth_m,
                                   source_depth_m=source_depth_m)
@@ -299,10 +301,43 @@ class ParticleBelief:
         view.flags.writeable = False
         return view
 
+    def predict(self, x_m: float, y_m: float, theta: np.ndarray) -> np.ndarray:
+        """The model's concentration (g/m^3) at the sensor at ``(x_m, y_m)`` for each row of ``theta``
+        ((N, 5) or (5,)), in this belief's geometry and flow; returns shape (N,)."""
+        th = as_theta(theta)
+        kernel = self._kernels.get(th.shape[0])
+        if kernel is None:
+            s = self.search
+            kernel = self._kernels[th.shape[0]] = PlumeKernel(
+                th.shape[0], flow_speed_mps=s.flow_speed_mps, flow_direction_rad=s.flow_direction_rad,
+                water_depth_m=self.water_depth_m, sensor_depth_m=self.sensor_depth_m,
+                source_depth_m=self.source_depth_m)
+        kernel.set_particles(np.ascontiguousarray(th.T))
+        out = np.empty(th.shape[0])
+        kernel.evaluate(float(x_m), float(y_m), out)
+        return out
+
     @property
     def ess(self) -> float:
         """Effective sample size (sum w)^2 / sum w^2."""
         return float(self._state[S_SUM_W] ** 2 / self._state[S_SUM_W2])
+
+    def set_particles(self, particles: np.ndarray, weights: np.ndarray | None = None) -> None:
+        """Replace the cloud by ``particles`` ((N, 5), N = ``n_particles``) with ``weights`` (any positive
+        scale; uniform if None); the log-likelihoods restart at 0. For tests and warm starts."""
+        th = as_theta(particles)
+        n = self.n_particles
+        if th.shape[0] != n:
+            raise ValueError(f"particles: expected {n} rows, got {th.shape[0]}")
+        w = np.ones(n) if weights is None else np.asarray(weights, dtype=np.float64)
+        if w.shape != (n,) or not np.all(np.isfinite(w)) or np.any(w < 0) or not w.sum() > 0:
+            raise ValueError("weights must be N finite, non-negative numbers with a positive sum")
+        self._theta[:] = th.T
+        self._plume.set_particles(self._theta)
+        with np.errstate(divide="ignore"):
+            self._logw[:] = np.log(w / w.max())
+        self._llh[:] = 0.0
+        rebase(self._logw, self._w, self._state, self._plume.xs, self._plume.bits)
 
     # ------------------------------------------------------------------ update
 

@@ -1,0 +1,153 @@
+"""Belief metrics: what the strategies read off the particle cloud, one documented function each.
+
+All take a :class:`~autonomy.belief.particle_filter.ParticleBelief` ``b``; positions are local ENU
+metres, and "left"/"right" are as seen looking downstream (along the flow direction ``u_d``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from autonomy.belief.gaussian_plume import D_Y, X_S, Y_S
+from autonomy.belief.particle_filter import ParticleBelief
+
+
+def estimate_mean(b: ParticleBelief) -> np.ndarray:
+    """The weighted mean of theta, ``[x_s, y_s, Q, D_y, D_z]``."""
+    return b.weights @ b.particles
+
+
+def estimate_map(b: ParticleBelief) -> np.ndarray:
+    """The particle with the highest posterior density: under the uniform prior, the one whose
+    accumulated log-likelihood is highest (a resampled copy inherits its parent's, so this survives
+    resampling; among equals, the un-jittered first copy)."""
+    return b.particles[int(np.argmax(b.log_likelihoods))].copy()
+
+
+def _source_cov(b: ParticleBelief) -> np.ndarray:
+    w, xy = b.weights, b.particles[:, X_S:Y_S + 1]
+    d = xy - w @ xy
+    return (d * w[:, None]).T @ d
+
+
+def uncertainty_m(b: ParticleBelief) -> float:
+    """``U_t = sqrt(trace(Sigma_xy))``: the RMS distance of the particles' sources from the mean,
+    in metres (the quantity compared with ``theta_1``)."""
+    return float(math.sqrt(max(np.trace(_source_cov(b)), 0.0)))
+
+
+def source_std_m(b: ParticleBelief) -> tuple[float, float]:
+    """The weighted standard deviations of x_s and y_s (ENU), the radii scale of the declaration ellipse."""
+    cov = _source_cov(b)
+    return float(math.sqrt(max(cov[0, 0], 0.0))), float(math.sqrt(max(cov[1, 1], 0.0)))
+
+
+def _downstream(b: ParticleBelief, theta: np.ndarray, x_m: float, y_m: float) -> tuple[float, float]:
+    """The agent's downstream and leftward (crosswind) offsets from the source of ``theta``."""
+    if not (math.isfinite(x_m) and math.isfinite(y_m)):
+        raise ValueError(f"agent position must be finite, got ({x_m!r}, {y_m!r})")
+    u_d = b.search.flow_direction_rad
+    dx, dy = x_m - theta[X_S], y_m - theta[Y_S]
+    return float(dx * math.cos(u_d) + dy * math.sin(u_d)), float(-dx * math.sin(u_d) + dy * math.cos(u_d))
+
+
+def _sigma_y(b: ParticleBelief, theta: np.ndarray, along_m: float) -> float:
+    return math.sqrt(2.0 * theta[D_Y] * along_m / b.search.flow_speed_mps) if along_m > 0 else 0.0
+
+
+def plume_width_m(b: ParticleBelief, x_m: float, y_m: float) -> float:
+    """The estimated plume width ``sigma_y = sqrt(2 D_y a / u_s)`` at the agent, ``a`` being its
+    downstream distance from the estimated source (weighted mean); 0 upstream of it."""
+    theta = estimate_mean(b)
+    return _sigma_y(b, theta, _downstream(b, theta, x_m, y_m)[0])
+
+
+@dataclass(frozen=True)
+class PlumeBoundaries:
+    """The two estimated plume edges on the crosswind line through the agent.
+
+    ``centre_xy_m`` is where the estimated plume axis crosses that line; the edges lie ``half_width_m``
+    to its left and right, where the estimated concentration at the sensor falls to ``tau_d``
+    (``half_width_m = sigma_y sqrt(2 ln(C_axis / tau_d))``; 0 where even the axis is below ``tau_d``
+    or the line is upstream of the estimated source). ``farther`` names the edge farther from the agent.
+    """
+
+    centre_xy_m: tuple[float, float]
+    half_width_m: float
+    centreline_gpm3: float
+    left_xy_m: tuple[float, float]
+    right_xy_m: tuple[float, float]
+    left_distance_m: float
+    right_distance_m: float
+    farther: str
+
+    @property
+    def farther_xy_m(self) -> tuple[float, float]:
+        return self.left_xy_m if self.farther == "left" else self.right_xy_m
+
+    @property
+    def farther_distance_m(self) -> float:
+        return self.left_distance_m if self.farther == "left" else self.right_distance_m
+
+
+def plume_boundaries(b: ParticleBelief, x_m: float, y_m: float) -> PlumeBoundaries:
+    """The estimated plume edges crosswind of the agent at ``(x_m, y_m)``, their distances from it
+    and which is farther (ties: left), from the weighted-mean estimate of theta."""
+    return _boundaries(b, estimate_mean(b), x_m, y_m)
+
+
+def _boundaries(b: ParticleBelief, theta: np.ndarray, x_m: float, y_m: float) -> PlumeBoundaries:
+    along, _ = _downstream(b, theta, x_m, y_m)
+    u_d = b.search.flow_direction_rad
+    ux, uy = math.cos(u_d), math.sin(u_d)
+    cx, cy = float(theta[X_S] + along * ux), float(theta[Y_S] + along * uy)
+    c_axis = 0.0
+    half = 0.0
+    if along > 0:
+        c_axis = float(b.predict(cx, cy, theta)[0])
+        tau = b.search.tau_d_gpm3
+        if c_axis > tau:
+            half = _sigma_y(b, theta, along) * math.sqrt(2.0 * math.log(c_axis / tau))
+    left = (cx - half * uy, cy + half * ux)
+    right = (cx + half * uy, cy - half * ux)
+    d_left = math.hypot(left[0] - x_m, left[1] - y_m)
+    d_right = math.hypot(right[0] - x_m, right[1] - y_m)
+    return PlumeBoundaries(centre_xy_m=(cx, cy), half_width_m=half, centreline_gpm3=c_axis, left_xy_m=left,
+                           right_xy_m=right, left_distance_m=d_left, right_distance_m=d_right,
+                           farther="left" if d_left >= d_right else "right")
+
+
+@dataclass(frozen=True)
+class BeliefSummary:
+    """Everything above at one agent position, for decision records (``as_dict`` for JSON)."""
+
+    agent_xy_m: tuple[float, float]
+    mean: tuple[float, ...]
+    map: tuple[float, ...]
+    uncertainty_m: float
+    source_std_m: tuple[float, float]
+    plume_width_m: float
+    boundaries: PlumeBoundaries
+    ess: float
+    n_updates: int
+    n_rejected: int
+    n_resamples: int
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def summary(b: ParticleBelief, x_m: float, y_m: float) -> BeliefSummary:
+    """All the metrics of ``b`` for an agent at ``(x_m, y_m)``."""
+    theta = estimate_mean(b)
+    std_x, std_y = source_std_m(b)
+    return BeliefSummary(
+        agent_xy_m=(float(x_m), float(y_m)), mean=tuple(float(v) for v in theta),
+        map=tuple(float(v) for v in estimate_map(b)), uncertainty_m=math.hypot(std_x, std_y),
+        source_std_m=(std_x, std_y), plume_width_m=_sigma_y(b, theta, _downstream(b, theta, x_m, y_m)[0]),
+        boundaries=_boundaries(b, theta, x_m, y_m), ess=b.ess, n_updates=b.n_updates, n_rejected=b.n_rejected,
+        n_resamples=b.n_resamples)

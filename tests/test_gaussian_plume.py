@@ -1,0 +1,145 @@
+"""The Gaussian plume model: the numba kernel against the brute-force reference and analytic limits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from autonomy.belief.gaussian_plume import concentration, concentration_reference, geometry_tables
+
+PRIOR = ((50.0, 200.0), (-15.0, 15.0), (0.01, 1000.0), (0.001, 0.2), (0.001, 0.2))
+
+
+def prior_sample(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(lo, hi, n) for lo, hi in PRIOR])
+
+
+def both(x: float, y: float, theta: np.ndarray, **geo: float) -> tuple[np.ndarray, np.ndarray]:
+    return concentration(x, y, theta, **geo), concentration_reference(x, y, theta, **geo)
+
+
+GEOMETRIES = [  # water depth, sensor depth, source depth: the scenarios' and the corners
+    (3.0, 0.5, 0.5), (2.0, 0.5, 0.2), (0.5, 0.5, 0.0), (10.0, 0.1, 9.0), (3.0, 0.0, 0.0), (3.0, 3.0, 3.0),
+]
+
+
+@pytest.mark.parametrize(("depth", "z", "h"), GEOMETRIES)
+@pytest.mark.parametrize("flow_direction_rad", [math.pi, 0.3])
+def test_kernel_matches_reference(depth, z, h, flow_direction_rad):
+    theta = prior_sample(4000, seed=1)
+    geo = dict(flow_speed_mps=1.3, flow_direction_rad=flow_direction_rad, water_depth_m=depth,
+               sensor_depth_m=z, source_depth_m=h)
+    seen = 0
+    for x, y in [(60.0, 0.0), (100.0, 5.0), (140.0, -3.0), (199.0, 14.0), (230.0, 40.0), (120.0, -50.0)]:
+        got, ref = both(x, y, theta, **geo)
+        # 1e-200 g/m^3: the kernel drops terms below ~1e-250 (no subnormal arithmetic)
+        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-200)
+        seen += np.count_nonzero(ref > 1e-3)
+    assert seen > 2000  # the comparison covers real plumes, not just zeros
+
+
+def test_kernel_covers_thin_and_thick_plumes_alike():
+    # one source seen from 1 mm to 150 m downstream spans sigma_z/H from 0.001 to 2
+    geo = dict(flow_speed_mps=1.0, flow_direction_rad=math.pi, water_depth_m=3.0, sensor_depth_m=0.4,
+               source_depth_m=0.7)
+    theta = np.array([[200.0, 0.3, 5.0, 0.02, 0.03]])
+    for a in np.geomspace(1e-3, 150.0, 400):
+        got, ref = both(200.0 - a, 0.0, theta, **geo)
+        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-200)
+
+
+def test_zero_upstream_and_plume_points_along_the_flow():
+    theta = np.array([100.0, 0.0, 10.0, 0.05, 0.05])
+    geo = dict(flow_speed_mps=1.0, water_depth_m=3.0, sensor_depth_m=0.5, source_depth_m=0.5)
+    # flow towards west (u_d = pi): plume to the west of the source, nothing east
+    assert concentration(90.0, 0.0, theta, flow_direction_rad=math.pi, **geo)[0] > 1.0
+    assert concentration(110.0, 0.0, theta, flow_direction_rad=math.pi, **geo)[0] == 0.0
+    assert concentration(100.0, 0.0, theta, flow_direction_rad=math.pi, **geo)[0] == 0.0
+    # flow towards north: plume to the north
+    assert concentration(100.0, 10.0, theta, flow_direction_rad=math.pi / 2, **geo)[0] > 1.0
+    assert concentration(100.0, -10.0, theta, flow_direction_rad=math.pi / 2, **geo)[0] == 0.0
+    # symmetric crosswind
+    c = [concentration(90.0, y, theta, flow_direction_rad=math.pi, **geo)[0] for y in (-1.5, 1.5)]
+    assert c[0] == pytest.approx(c[1], rel=1e-12)
+
+
+def test_deep_water_limit_is_the_ground_reflected_textbook_plume():
+    # z = h = 0 at the surface, the bed far away: C = Q / (2 pi a sqrt(Dy Dz)) exp(-u y^2 / (4 Dy a))
+    q, dy, dz, u = 7.0, 0.05, 0.02, 0.8
+    theta = np.array([0.0, 0.0, q, dy, dz])
+    for a, y in [(5.0, 0.0), (20.0, 0.7), (60.0, -2.0)]:
+        expected = q / (2 * math.pi * a * math.sqrt(dy * dz)) * math.exp(-u * y * y / (4 * dy * a))
+        for f in (concentration, concentration_reference):
+            got = f(a, y, theta, flow_speed_mps=u, flow_direction_rad=0.0, water_depth_m=200.0, sensor_depth_m=0.0,
+                    source_depth_m=0.0)[0]
+            assert got == pytest.approx(expected, rel=1e-12)
+
+
+def test_well_mixed_limit_is_the_depth_averaged_plume():
+    # sigma_z >> H: C -> Q / (sqrt(2 pi) u sigma_y H) exp(-c^2 / (2 sigma_y^2)) whatever the depths
+    q, dy, dz, u, depth, a, c = 3.0, 0.04, 0.2, 1.0, 0.5, 100.0, 1.0
+    sig_y = math.sqrt(2 * dy * a / u)
+    expected = q / (math.sqrt(2 * math.pi) * u * sig_y * depth) * math.exp(-c * c / (2 * sig_y**2))
+    theta = np.array([0.0, 0.0, q, dy, dz])
+    for z, h in [(0.0, 0.5), (0.25, 0.1), (0.5, 0.5)]:
+        got = concentration(a, c, theta, flow_speed_mps=u, flow_direction_rad=0.0, water_depth_m=depth,
+                            sensor_depth_m=z, source_depth_m=h)[0]
+        assert got == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("a", [0.5, 5.0, 80.0])
+def test_flux_through_a_cross_section_is_the_release_rate(a):
+    # u * integral over the water column and across the plume of C = Q (reflecting surface and bed)
+    q, dy, dz, u, depth, h = 2.0, 0.03, 0.01, 1.2, 2.0, 0.6
+    theta = np.array([0.0, 0.0, q, dy, dz])
+    sig_y = math.sqrt(2 * dy * a / u)
+    ys = np.linspace(-8 * sig_y, 8 * sig_y, 801)
+    zs = np.linspace(0.0, depth, 801)
+    geo = dict(flow_speed_mps=u, flow_direction_rad=0.0, water_depth_m=depth, source_depth_m=h)
+    # C factorises into crosswind and vertical profiles: integrate each on its own
+    across = np.array([concentration_reference(a, y, theta, sensor_depth_m=h, **geo)[0] for y in ys])
+    column = np.array([concentration_reference(a, 0.0, theta, sensor_depth_m=z, **geo)[0] for z in zs])
+    centre = concentration_reference(a, 0.0, theta, sensor_depth_m=h, **geo)[0]
+    flux = u * np.trapezoid(across, ys) * np.trapezoid(column, zs) / centre
+    assert flux == pytest.approx(q, rel=1e-6)
+
+
+def test_vectorised_over_particles_and_single_row():
+    theta = prior_sample(7, seed=3)
+    geo = dict(flow_speed_mps=1.0, flow_direction_rad=math.pi, water_depth_m=3.0, sensor_depth_m=0.5,
+               source_depth_m=0.5)
+    many = concentration(60.0, 1.0, theta, **geo)
+    assert many.shape == (7,)
+    for i in range(7):
+        assert concentration(60.0, 1.0, theta[i], **geo)[0] == many[i]
+
+
+def test_geometry_tables_are_long_enough():
+    img_d2, coef = geometry_tables(3.0, 0.5, 0.5)
+    assert np.all(np.diff(img_d2) >= 0) and 2 <= img_d2.size <= 6
+    assert coef.size >= 10
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    (dict(flow_speed_mps=0.0), "flow_speed_mps"),
+    (dict(water_depth_m=-1.0), "water_depth_m"),
+    (dict(sensor_depth_m=4.0), "sensor_depth_m"),
+    (dict(source_depth_m=-0.1), "source_depth_m"),
+    (dict(source_depth_m=math.nan), "source_depth_m"),
+])
+def test_bad_geometry_is_named(kwargs, match):
+    geo = dict(flow_speed_mps=1.0, flow_direction_rad=0.0, water_depth_m=3.0, sensor_depth_m=0.5,
+               source_depth_m=0.5) | kwargs
+    with pytest.raises(ValueError, match=match):
+        concentration(0.0, 0.0, np.array([1.0, 0.0, 1.0, 0.1, 0.1]), **geo)
+
+
+@pytest.mark.parametrize("theta", [np.zeros((3, 4)), np.array([1.0, 0.0, 1.0, 0.0, 0.1]),
+                                   np.array([1.0, np.nan, 1.0, 0.1, 0.1])])
+def test_bad_theta_is_refused(theta):
+    with pytest.raises(ValueError, match="theta"):
+        concentration(0.0, 0.0, theta, flow_speed_mps=1.0, flow_direction_rad=0.0, water_depth_m=3.0,
+                      sensor_depth_m=0.5, source_depth_m=0.5)

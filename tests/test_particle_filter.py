@@ -1,0 +1,237 @@
+"""The particle filter: kernels against numpy references, convergence, robustness, reproducibility."""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from autonomy.belief import ParticleBelief, concentration, concentration_reference, estimate_mean, uncertainty_m
+from autonomy.belief.particle_filter import jitter_scales, resample
+from autonomy.config import SearchParams
+
+SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
+GEO = dict(water_depth_m=3.0, sensor_depth_m=0.5, source_depth_m=0.5)
+FLOW = dict(flow_speed_mps=1.0, flow_direction_rad=math.pi)
+NEVER_RESAMPLE = replace(SEARCH, resample_ess_fraction=1e-9)
+
+
+def zigzag(x0: float = 60.0, x1: float = 160.0, half_width_m: float = 8.0) -> np.ndarray:
+    """A zig-zag upflow (+x, against the flow) at 0.5 m/s sampled at 2 Hz, legs 60 degrees off upflow."""
+    step, ang, pts, x, y, side = 0.25, math.radians(60.0), [], x0, 0.0, 1
+    while x < x1:
+        x += step * math.cos(ang)
+        y += side * step * math.sin(ang)
+        if abs(y) > half_width_m:
+            side = -side
+        pts.append((x, y))
+    return np.array(pts)
+
+
+def plume_readings(path: np.ndarray, truth: np.ndarray, noise_gpm3: float, seed: int) -> np.ndarray:
+    c = np.array([concentration(x, y, truth, **FLOW, **GEO)[0] for x, y in path])
+    return np.maximum(c + np.random.default_rng(seed).normal(0.0, noise_gpm3, c.size), 0.0)
+
+
+def reference_log_likelihood(b: ParticleBelief, x: float, y: float, z: float) -> np.ndarray:
+    """log p(z | theta) of every particle, up to a constant, in plain numpy."""
+    s = b.search
+    c = concentration_reference(x, y, b.particles, **FLOW, **GEO)
+    if b.likelihood == "censored" and z < s.tau_d_gpm3:
+        cdf = 0.5 * np.array([math.erfc((ci - s.tau_d_gpm3) / (s.sigma_m_gpm3 * math.sqrt(2))) for ci in c])
+        return np.log(s.miss_probability + (1 - s.miss_probability) * cdf)
+    return -((z - c) ** 2) / (2 * s.sigma_m_gpm3**2)
+
+
+@pytest.mark.parametrize("likelihood", ["gaussian", "censored"])
+def test_update_kernel_matches_numpy_reference(likelihood):
+    b = ParticleBelief(NEVER_RESAMPLE, rng=np.random.default_rng(4), likelihood=likelihood, **GEO)
+    truth = np.array([120.0, 1.0, 200.0, 0.05, 0.03])
+    path = zigzag(60.0, 125.0)[::12]
+    readings = plume_readings(path, truth, 0.1, seed=5)
+    readings[-1] = 800.0  # far above the model: re-bases the linear weights
+    log_w = np.zeros(b.n_particles)
+    in_play = []
+    for (x, y), z in zip(path, readings, strict=True):
+        log_w += reference_log_likelihood(b, x, y, z)
+        assert b.update(x, y, z)
+        ref = np.exp(log_w - log_w.max())
+        ref /= ref.sum()
+        # weights below exp(-600) of the largest are stored as 0
+        np.testing.assert_allclose(b.weights, ref, rtol=1e-9, atol=1e-250)
+        in_play.append(np.count_nonzero(ref > 1e-12))
+        # the MAP score is the accumulated log-likelihood, up to one constant for all particles
+        diff = (b.log_likelihoods - log_w)[ref > 1e-12]
+        assert np.ptp(diff) <= 1e-9 * max(1.0, np.abs(log_w).max())
+    assert b.n_resamples == 0
+    assert min(in_play[:-1]) > 100  # many particles in play: the comparison means something
+
+
+def reference_resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator,
+                       sd: np.ndarray, bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = w.size
+    cum = np.cumsum(w)
+    targets = (rng.random() + np.arange(n)) * (cum[-1] / n)
+    parent = np.minimum(np.searchsorted(cum, targets, side="left"), np.flatnonzero(w > 0)[-1])
+    new = theta[:, parent].copy()
+    for m in range(1, n):
+        if parent[m] == parent[m - 1]:
+            for d in range(theta.shape[0]):
+                lo, hi = bounds[:, d]
+                v = new[d, m] + sd[d] * rng.standard_normal()
+                v = 2 * lo - v if v < lo else (2 * hi - v if v > hi else v)
+                new[d, m] = min(max(v, lo), hi)
+    return new, llh[parent]
+
+
+def test_resample_kernel_matches_numpy_reference_bit_for_bit():
+    rng = np.random.default_rng(8)
+    n = 3000
+    bounds = np.array([[50.0, -15.0, 0.01, 0.001, 0.001], [200.0, 15.0, 1000.0, 0.2, 0.2]])
+    theta = np.array([rng.uniform(lo, hi, n) for lo, hi in bounds.T])
+    llh = rng.normal(size=n)
+    w = rng.random(n) ** 30
+    w[:10] = 0.0
+    w[-7:] = 0.0  # trailing zero weights must never be picked
+    sd = np.empty(5)
+    jitter_scales(theta, w, 0.5, np.full(5, 1e-6), sd)
+    mean = theta @ w / w.sum()
+    np.testing.assert_allclose(sd, 0.5 * np.sqrt(((theta - mean[:, None]) ** 2) @ w / w.sum()), rtol=1e-12)
+    sd *= 20.0  # large jitters reach the reflecting bounds
+    ref_theta, ref_llh = reference_resample(theta, llh, w, copy.deepcopy(rng), sd, bounds)
+    got_theta, got_llh = theta.copy(), llh.copy()
+    resample(got_theta, got_llh, w, rng, sd, bounds, np.empty(n, np.int64), np.empty((5, n)), np.empty(n))
+    assert np.array_equal(got_theta, ref_theta) and np.array_equal(got_llh, ref_llh)
+    assert np.all(got_theta >= bounds[0][:, None]) and np.all(got_theta <= bounds[1][:, None])
+    assert not np.isin(llh[w == 0], got_llh).any()
+
+
+def test_zigzag_through_a_known_plume_finds_the_source():
+    truth = np.array([140.0, 2.0, 100.0, 0.05, 0.02])
+    path = zigzag()
+    readings = plume_readings(path, truth, 0.1, seed=1)
+    b = ParticleBelief(SEARCH, rng=np.random.default_rng(0), **GEO)
+    u_first = uncertainty_m(b)
+    for (x, y), z in zip(path, readings, strict=True):
+        b.update(x, y, z)
+    mean = estimate_mean(b)
+    assert math.hypot(mean[0] - truth[0], mean[1] - truth[1]) < 2.0
+    assert uncertainty_m(b) < SEARCH.theta1_m < u_first
+    assert b.n_resamples > 0
+
+
+@pytest.mark.parametrize("noise", ["half_normal", "exponential_spikes"])
+def test_pure_noise_does_not_converge_to_a_false_point(noise):
+    rng = np.random.default_rng(11)
+    path = zigzag()
+    if noise == "half_normal":
+        readings = np.abs(rng.normal(0.0, 0.3, len(path)))  # below tau_d everywhere
+    else:
+        readings = rng.exponential(2.0, len(path)) * (rng.random(len(path)) < 0.2)  # random "detections"
+    b = ParticleBelief(SEARCH, rng=np.random.default_rng(12), **GEO)
+    for (x, y), z in zip(path, readings, strict=True):
+        b.update(x, y, z)
+        assert uncertainty_m(b) > SEARCH.theta1_m
+
+
+def test_weights_stay_finite_for_ten_thousand_updates():
+    rng = np.random.default_rng(21)
+    b = ParticleBelief(replace(SEARCH, n_particles=1000), rng=np.random.default_rng(22), **GEO)
+    kinds = rng.integers(0, 6, 10_000)
+    bad = 0
+    for i, kind in enumerate(kinds):
+        x, y = 60.0 + 0.01 * i, 10.0 * math.sin(i / 50.0)
+        z = [0.0, rng.exponential(3.0), 1e4 * rng.random(), math.nan, -1.0, 1e-300][kind]
+        bad += kind in (3, 4)
+        accepted = b.update(x, y, z)
+        assert accepted == (kind not in (3, 4))
+        if i % 97 == 0:
+            w = b.weights
+            assert np.all(np.isfinite(w)) and w.sum() == pytest.approx(1.0) and b.ess >= 1.0
+    assert b.n_rejected == bad and b.n_updates == 10_000 - bad
+    assert np.all(np.isfinite(b.weights)) and np.all(np.isfinite(b.particles))
+    assert np.unique(b.particles[:, 0]).size > 100  # roughening: the cloud never collapses to a point
+
+
+def test_long_runs_of_zeros_keep_the_cloud_spread():
+    b = ParticleBelief(SEARCH, rng=np.random.default_rng(2), **GEO)
+    for i in range(2000):
+        b.update(60.0 + 0.05 * i, 0.0, 0.0)
+    assert np.all(np.isfinite(b.weights))
+    assert uncertainty_m(b) > SEARCH.theta1_m
+
+
+def test_rejected_readings_change_nothing():
+    b = ParticleBelief(SEARCH, rng=np.random.default_rng(3), **GEO)
+    b.update(70.0, 0.0, 2.0)
+    before = (b.particles.copy(), b.weights.copy())
+    for z in (math.nan, -0.5, math.inf, -math.inf):
+        assert b.update(70.0, 0.0, z) is False
+    assert b.n_rejected == 4 and b.n_updates == 1
+    assert np.array_equal(b.particles, before[0]) and np.array_equal(b.weights, before[1])
+
+
+def test_a_run_is_reproducible_bit_for_bit():
+    truth = np.array([140.0, 2.0, 100.0, 0.05, 0.02])
+    path = zigzag()[::3]
+    readings = plume_readings(path, truth, 0.1, seed=1)
+    runs = []
+    for _ in range(2):
+        b = ParticleBelief(SEARCH, rng=np.random.default_rng(99), **GEO)
+        for (x, y), z in zip(path, readings, strict=True):
+            b.update(x, y, z)
+        runs.append((b.particles.copy(), b.weights.copy(), b.log_likelihoods.copy(), b.n_resamples))
+    assert runs[0][3] > 0
+    for a, c in zip(runs[0][:3], runs[1][:3], strict=True):
+        assert np.array_equal(a, c)
+
+
+def test_prior_matches_table_1():
+    b = ParticleBelief(SEARCH, rng=np.random.default_rng(5), **GEO)
+    p = b.particles
+    assert p.shape == (5000, 5) and np.allclose(b.weights, 1 / 5000)
+    for d, (lo, hi) in enumerate([SEARCH.prior_x_m, SEARCH.prior_y_m, SEARCH.prior_q_gps, SEARCH.prior_dy_m2ps,
+                                  SEARCH.prior_dz_m2ps]):
+        assert lo <= p[:, d].min() and p[:, d].max() <= hi
+        assert abs(p[:, d].mean() - (lo + hi) / 2) < 0.02 * (hi - lo)
+
+
+def test_state_is_read_only():
+    b = ParticleBelief(SEARCH, rng=np.random.default_rng(5), **GEO)
+    with pytest.raises(ValueError):
+        b.particles[0, 0] = 1.0
+    with pytest.raises(ValueError):
+        b.weights[0] = 1.0
+
+
+def test_set_particles_and_predict():
+    b = ParticleBelief(replace(SEARCH, n_particles=3), rng=np.random.default_rng(5), **GEO)
+    theta = np.array([[100.0, 0.0, 10.0, 0.05, 0.05], [120.0, 1.0, 20.0, 0.1, 0.1], [150.0, -1.0, 5.0, 0.01, 0.02]])
+    b.set_particles(theta, np.array([1.0, 3.0, 0.0]))
+    assert np.array_equal(b.particles, theta)
+    np.testing.assert_allclose(b.weights, [0.25, 0.75, 0.0])
+    np.testing.assert_allclose(b.predict(80.0, 0.5, theta), concentration(80.0, 0.5, theta, **FLOW, **GEO))
+    with pytest.raises(ValueError, match="rows"):
+        b.set_particles(theta[:2])
+    with pytest.raises(ValueError, match="weights"):
+        b.set_particles(theta, np.zeros(3))
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    (dict(likelihood="poisson"), ValueError, "likelihood"),
+    (dict(rng=np.random.RandomState(0)), TypeError, "Generator"),
+    (dict(sensor_depth_m=5.0), ValueError, "sensor_depth_m"),
+])
+def test_bad_construction_is_named(kwargs, error, match):
+    args = dict(rng=np.random.default_rng(0), **GEO) | kwargs
+    with pytest.raises(error, match=match):
+        ParticleBelief(SEARCH, **args)
+
+
+def test_non_finite_agent_position_is_an_error():
+    b = ParticleBelief(SEARCH, rng=np.random.default_rng(0), **GEO)
+    with pytest.raises(ValueError, match="position"):
+        b.update(math.nan, 0.0, 1.0)
