@@ -81,17 +81,23 @@ def plan_route(start: tuple[float, float], goal: tuple[float, float], zone: Excl
     if zone is None:
         return Route((goal,), False)
     c, r = (zone.x_m, zone.y_m), zone.planning_radius_m
+    goal_in_zone = zone.contains(*goal, inflated=True)
     if math.hypot(start[0] - c[0], start[1] - c[1]) < r:
-        if zone.contains(*goal, inflated=True):  # at the boundary already, heading in: arrived
+        if goal_in_zone:  # at the boundary already, heading in: arrived
             return Route((start,), True)
         ang = math.atan2(start[1] - c[1], start[0] - c[0])  # leave radially, then plan from outside
-        exit_point = (c[0] + r * math.cos(ang), c[1] + r * math.sin(ang))
-        rest = plan_route(exit_point, goal, zone, arc_step_rad=arc_step_rad)
-        return Route((exit_point, *rest.waypoints), rest.goal_in_zone)
-    if zone.contains(*goal, inflated=True):  # drive at the goal, stop where the path meets the circle
+        exit_point = (c[0] + r * (1 + 1e-9) * math.cos(ang), c[1] + r * (1 + 1e-9) * math.sin(ang))
+        return Route((exit_point, *_route_outside(exit_point, goal, c, r, arc_step_rad)), False)
+    if goal_in_zone:  # drive at the goal, stop where the path meets the circle
         return Route((_first_hit(start, goal, c, r),), True)
+    return Route(_route_outside(start, goal, c, r, arc_step_rad), False)
+
+
+def _route_outside(start: tuple[float, float], goal: tuple[float, float], c: tuple[float, float], r: float,
+                   arc_step_rad: float) -> tuple[tuple[float, float], ...]:
+    """Waypoints from ``start`` to ``goal``, both outside the circle, that keep out of it."""
     if not _segment_hits_circle(start, goal, c, r):
-        return Route((goal,), False)
+        return (goal,)
     # leave on a tangent from the start, go round the shorter way, arrive on a tangent to the goal
     start_angles, goal_angles = _tangent_angles(start, c, r), _tangent_angles(goal, c, r)
     best: tuple[float, list[tuple[float, float]]] | None = None
@@ -109,4 +115,4 @@ def plan_route(start: tuple[float, float], goal: tuple[float, float], zone: Excl
         length = math.dist(start, points[0]) + abs(sweep) * r + math.dist(points[-1], goal)
         if best is None or length < best[0]:
             best = (length, points)
-    return Route((*best[1], goal), False)
+    return (*best[1], goal)

@@ -71,3 +71,16 @@ def test_routes_never_enter_the_zone(sx, sy, gx, gy):
         assert route.final == (gx, gy)
     else:
         assert math.hypot(*route.final) == pytest.approx(ZONE.planning_radius_m)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0, 2 * math.pi), st.floats(0.0, 1.0), coords, coords)
+def test_start_inside_the_margin_never_loops(angle, depth, gx, gy):
+    """A start between the fence and the planning circle (tracking error) leaves radially."""
+    r = ZONE.radius_m + depth * ZONE.margin_m
+    start = (r * math.cos(angle), r * math.sin(angle))
+    route = plan_route(start, (gx, gy), ZONE)
+    assert route.waypoints
+    if not route.goal_in_zone:
+        assert route.final == (gx, gy)
+        assert _min_clearance([start, *route.waypoints]) >= ZONE.radius_m - 1e-9
