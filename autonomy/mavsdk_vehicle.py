@@ -56,6 +56,7 @@ class MavsdkVehicle:
         self._mode = FlightMode.UNKNOWN
         self._goal: tuple[float, float] | None = None
         self._mavsdk: Mavsdk | None = None
+        self.commands_sent: dict[str, int] = {}  # accepted commands by name, for the mission log
         self._system = None
 
     # -- connection ----------------------------------------------------------------------------
@@ -211,6 +212,7 @@ class MavsdkVehicle:
     def _command(self, name: str, call) -> None:
         try:
             call()
+            self.commands_sent[name] = self.commands_sent.get(name, 0) + 1
         except ActionError as exc:
             raise VehicleError(f"{self.url}: {name} refused: {exc}") from None
         except Exception as exc:  # the plugins raise their own MavsdkError subclasses
