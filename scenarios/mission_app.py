@@ -69,7 +69,7 @@ def mission_main(args: argparse.Namespace, *, on_ready=None) -> int:
         console.print(f"connecting to the autopilot on {args.connect} ...")
         vehicle.connect(discovery_timeout_s=args.timeout, health_timeout_s=args.timeout)
     except VehicleError as exc:
-        console.print(f"[red]osl mission: {exc}")
+        print(f"osl mission: error: {exc}", file=sys.stderr)
         vehicle.close()
         return 3
     sensor = EzoConductivitySensor(args.sensor, clock=lambda: vehicle.time_s,
@@ -78,7 +78,7 @@ def mission_main(args: argparse.Namespace, *, on_ready=None) -> int:
     try:
         sensor.start()
     except ConnectionError as exc:
-        console.print(f"[red]osl mission: {exc}")
+        print(f"osl mission: error: {exc}", file=sys.stderr)
         vehicle.close()
         return 3
     stop = threading.Event()
@@ -112,7 +112,7 @@ def mission_main(args: argparse.Namespace, *, on_ready=None) -> int:
                              source_xy=source_xy, success_radius_m=scenario.success_radius_m,
                              pass_radius_m=scenario.source.radius_m, on_tick=progress, stop=stop)
     except VehicleError as exc:
-        console.print(f"[red]osl mission: {exc}")
+        print(f"osl mission: error: {exc}", file=sys.stderr)
         return 3
     finally:
         if previous is not None:
@@ -120,7 +120,8 @@ def mission_main(args: argparse.Namespace, *, on_ready=None) -> int:
         sensor.close()
         vehicle.close()
     result.measures.update(strategy=args.strategy, scenario_id=scenario.id, connect=args.connect,
-                           sensor=args.sensor, sensor_stats=vars(sensor.stats))
+                           sensor=args.sensor, sensor_stats=vars(sensor.stats),
+                           vehicle_commands=dict(vehicle.commands_sent))
     save_mission(result, log_dir, scenario, title=f"{scenario.id} {args.strategy} via {args.connect}")
     print_measures(result.measures, console=Console())
     console.print(f"logs and pictures in {log_dir}")

@@ -1,0 +1,89 @@
+"""The episode runner: reproducible, measures consistent with their definitions, caps, modes."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from scenarios import catalog
+from scenarios.cli import main
+from scenarios.episode import run_episode, simulate
+from scenarios.seeding import EpisodeSeed
+
+TIMING = ("computation_time_s", "search_time_s", "compute_per_decision_ms")
+
+
+def _untimed(record: dict) -> dict:
+    return {k: v for k, v in record.items() if k not in TIMING}
+
+
+def test_same_seed_same_episode_bit_for_bit():
+    s = catalog.load_scenario("mondego")
+    a = run_episode(s, "silkworm", EpisodeSeed(3, 0, 1), "kinematic")
+    b = run_episode(s, "silkworm", EpisodeSeed(3, 0, 1), "kinematic")
+    c = run_episode(s, "silkworm", EpisodeSeed(3, 0, 2), "kinematic")
+    assert json.dumps(_untimed(a)) == json.dumps(_untimed(b))
+    assert a["trajectory"] != c["trajectory"]
+
+
+@pytest.mark.parametrize("mode", ["kinematic", "dynamic"])
+def test_measures_follow_their_definitions(mode):
+    s = catalog.load_scenario("mondego")
+    ep = simulate(s, "silkworm", EpisodeSeed(1, 0, 0), mode)
+    m = ep.measures
+    assert m["success"] and m["outcome"] == "reached_exclusion"
+    assert m["search_time_s"] == pytest.approx(m["movement_time_s"] + m["computation_time_s"])
+    assert m["movement_time_s"] == pytest.approx(ep.world.time_s)
+    steps = np.hypot(*np.diff(ep.trajectory[:, 1:], axis=0).T).sum()
+    assert steps <= m["travelled_distance_m"] + 1e-6  # the 1 Hz trajectory cuts corners of the 2 Hz path
+    assert steps > 0.9 * m["travelled_distance_m"]
+    assert m["distance_ratio"] == pytest.approx(m["travelled_distance_m"] / m["first_detection_distance_m"])
+    first = ep.detections[0]
+    assert first[3] >= s.search.tau_d_gpm3
+    assert m["first_detection_distance_m"] == pytest.approx(math.dist(first[1:3], m["source_xy"]))
+    assert m["localisation_error_m"] == pytest.approx(math.dist(m["estimate_xy"], m["source_xy"]))
+    assert m["localisation_error_m"] < s.source.exclusion_radius_m + 1.0 + 0.5  # the goal was inside the circle
+    # the hull never enters the exclusion circle
+    clearance = np.hypot(ep.trajectory[:, 1] - s.source.x_m, ep.trajectory[:, 2] - s.source.y_m).min()
+    assert clearance > s.source.exclusion_radius_m
+
+
+def test_dynamic_boat_feels_the_river():
+    s = catalog.load_scenario("mondego")
+    kin = simulate(s, "silkworm", EpisodeSeed(0, 0, 0), "kinematic")
+    dyn = simulate(s, "silkworm", EpisodeSeed(0, 0, 0), "dynamic")
+    assert not np.allclose(kin.trajectory[:20, 1:], dyn.trajectory[:20, 1:], atol=0.05)
+
+
+def test_time_cap_ends_the_episode_as_a_failure():
+    s = catalog.load_scenario("s3")
+    s = dataclasses.replace(s, caps=dataclasses.replace(s.caps, time_s=30.0))
+    m = simulate(s, "silkworm", EpisodeSeed(0, 0, 0), "kinematic").measures
+    assert m["outcome"] == "time_cap" and not m["success"]
+    assert 30.0 <= m["movement_time_s"] < 31.0
+
+
+def test_distance_cap_ends_the_episode_as_a_failure():
+    s = catalog.load_scenario("s3")
+    s = dataclasses.replace(s, caps=dataclasses.replace(s.caps, distance_m=10.0))
+    m = simulate(s, "silkworm", EpisodeSeed(0, 0, 0), "kinematic").measures
+    assert m["outcome"] == "distance_cap" and not m["success"]
+    assert 10.0 <= m["travelled_distance_m"] < 10.5
+
+
+def test_unknown_mode_is_refused():
+    with pytest.raises(ValueError, match="unknown mode 'fast'"):
+        simulate(catalog.load_scenario("s1"), "silkworm", EpisodeSeed(0, 0, 0), "fast")
+
+
+def test_osl_run_prints_measures_and_draws(tmp_path, capsys):
+    png = tmp_path / "ep.png"
+    assert main(["run", "--scenario", "mondego", "--strategy", "silkworm", "--seed", "1", "--json",
+                 "--plot", str(png)]) == 0
+    measures = json.loads(capsys.readouterr().out)
+    assert measures["outcome"] in ("reached_exclusion", "time_cap", "distance_cap", "tree_failed")
+    assert png.stat().st_size > 20_000

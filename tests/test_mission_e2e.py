@@ -1,0 +1,142 @@
+"""End to end: ``osl sitl`` and ``osl mission`` as separate processes, MAVLink over UDP and the
+probe over TCP on loopback, as in the docker compose file and on the boat (only URLs change)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pymap3d
+import pytest
+from pymavlink import mavutil
+
+from scenarios import catalog
+
+pytestmark = pytest.mark.e2e
+SPEED = 10.0  # fast enough for CI, slow enough for MAVSDK's wall-clock timers (see README, SITL)
+MAV_CMD_DO_REPOSITION = 192
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+
+
+def _free_port(kind: int) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _osl(*args: str) -> list[str]:
+    return [sys.executable, "-m", "scenarios.cli", *args]
+
+
+class Sitl:
+    def __init__(self, scenario: str, seed: int, log: Path) -> None:
+        self.port = _free_port(socket.SOCK_DGRAM)
+        self.log = log
+        self.proc = subprocess.Popen(
+            _osl("sitl", "--scenario", scenario, "--seed", str(seed), "--speed", str(SPEED),
+                 "--mavlink", f"udpout://127.0.0.1:{self.port}", "--gcs", "none",
+                 "--sensor-out", "tcp://127.0.0.1:0", "--log", str(log)),
+            stdout=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        lines: list[str] = []
+        reader = threading.Thread(target=lambda: lines.extend(iter(self.proc.stdout.readline, "")), daemon=True)
+        reader.start()
+        self.lines = lines
+        for _ in range(1200):
+            if any(ln.startswith("osl sitl ready") for ln in lines) or self.proc.poll() is not None:
+                break
+            reader.join(0.05)
+        ready = [ln for ln in lines if ln.startswith("osl sitl ready")]
+        assert ready, f"osl sitl did not start: {lines}"
+        self.sensor = json.loads(ready[0].split("ready", 1)[1])["sensor"].replace("tcp://", "socket://")
+
+    def stop(self) -> dict:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        self.proc.wait(timeout=30)
+        done = [ln for ln in self.lines if ln.startswith("osl sitl done")]
+        return json.loads(done[-1].split("done", 1)[1]) if done else {}
+
+
+@pytest.fixture
+def sitl_factory(tmp_path):
+    started: list[Sitl] = []
+
+    def start(scenario: str, seed: int) -> Sitl:
+        started.append(Sitl(scenario, seed, tmp_path / "sitl"))
+        return started[-1]
+
+    yield start
+    for s in started:
+        if s.proc.poll() is None:
+            s.proc.kill()
+            s.proc.wait(timeout=10)
+
+
+def _tlog_messages(path: Path) -> list:
+    log = mavutil.mavlink_connection(str(path), robust_parsing=True)
+    messages = []
+    while (msg := log.recv_match()) is not None:
+        messages.append(msg)
+    return messages
+
+
+@pytest.mark.parametrize(("scenario", "strategy", "seed"), [("mondego", "silkworm", 1), ("s1", "silkworm", 2)])
+def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed):
+    s = catalog.load_scenario(scenario)
+    sitl = sitl_factory(scenario, seed)
+    mission_dir = tmp_path / "mission"
+    mission = subprocess.run(
+        _osl("mission", "--connect", f"udpin://127.0.0.1:{sitl.port}", "--sensor", sitl.sensor, "--strategy",
+             strategy, "--scenario", scenario, "--seed", str(seed), "--truth", "--log", str(mission_dir)),
+        capture_output=True, text=True, timeout=600)
+    summary = sitl.stop()
+    assert mission.returncode == 0, mission.stdout + mission.stderr
+    assert sitl.proc.returncode == 0
+    assert summary["real_time_factor"] > 0.8 * SPEED
+
+    m = json.loads((mission_dir / "measures.json").read_text())
+    assert m["success"], m
+    assert m["sensor_stats"]["readings"] > 0 and m["sensor_stats"]["bad_lines"] == 0
+    for name in ("trajectory.png", "readings.png", "trajectory.csv", "samples.csv", "decisions.jsonl"):
+        assert (mission_dir / name).stat().st_size > 0
+
+    # ground truth: the hull (0.8 m long) never enters the exclusion circle
+    with (sitl.log / "truth.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    armed = [r for r in rows if r["armed"] == "1"]
+    assert armed
+    closest = min(math.hypot(float(r["x_m"]) - s.source.x_m, float(r["y_m"]) - s.source.y_m) for r in armed)
+    if s.source.exclusion_radius_m > 0:
+        assert closest > s.source.exclusion_radius_m + 0.4
+
+    # the .tlog on the wire agrees with the mission's own log
+    messages = _tlog_messages(sitl.log / "sitl.tlog")
+    commands = [msg for msg in messages if msg.get_type() in ("COMMAND_INT", "COMMAND_LONG")]
+    assert any(c.command == MAV_CMD_COMPONENT_ARM_DISARM and c.param1 == 1 for c in commands)
+    repositions = [c for c in commands if c.command == MAV_CMD_DO_REPOSITION]
+    assert len(repositions) >= m["vehicle_commands"]["goto_location"] >= m["decisions"]
+    if s.source.exclusion_radius_m > 0:
+        fences = [msg for msg in messages if msg.get_type() == "MISSION_ITEM_INT" and msg.mission_type == 1]
+        assert fences and fences[-1].param1 == pytest.approx(s.source.exclusion_radius_m)
+    positions = [msg for msg in messages if msg.get_type() == "GLOBAL_POSITION_INT"]
+    with (mission_dir / "trajectory.csv").open() as f:
+        last = [row for row in csv.DictReader(f)][-1]
+    e, n, _ = pymap3d.geodetic2enu(positions[-1].lat / 1e7, positions[-1].lon / 1e7, s.origin.alt_m,
+                                   s.origin.lat_deg, s.origin.lon_deg, s.origin.alt_m)
+    assert math.dist((e, n), (float(last["x_m"]), float(last["y_m"]))) < 3.0  # holding after the mission
+
+
+def test_mission_reports_an_absent_autopilot(tmp_path):
+    port = _free_port(socket.SOCK_DGRAM)
+    done = subprocess.run(_osl("mission", "--connect", f"udpin://127.0.0.1:{port}", "--timeout", "2",
+                               "--log", str(tmp_path)), capture_output=True, text=True, timeout=60)
+    assert done.returncode == 3
+    assert f"no autopilot (component 1) heard on 'udpin://127.0.0.1:{port}' within 2 s" in done.stderr
