@@ -17,27 +17,27 @@ x-image: &image
 services:
   sitl:
     <<: *image
+    # listens: the autonomy (and the optional relay) connect to it, whichever starts first
     command: ["sitl", "--scenario", "mondego", "--speed", "1",
-              "--mavlink", "udpout://autonomy:14540",
-              "--gcs", "udpout://mavproxy:14551",
+              "--mavlink", "udpin://0.0.0.0:14540",
+              "--gcs", "udpin://0.0.0.0:14551",
               "--sensor-out", "tcp://0.0.0.0:5760",
-              "--bind", "0.0.0.0",
               "--log", "/runs/sitl"]
-    expose: ["5760/tcp"]
+    expose: ["14540/udp", "14551/udp", "5760/tcp"]
 
   autonomy:
     <<: *image
     depends_on: [sitl]
-    command: ["mission", "--connect", "udpin://0.0.0.0:14540",
+    # on the boat: --connect serial:///dev/ttyACM0:921600 --sensor /dev/ttyUSB0 (README, hardware)
+    command: ["mission", "--connect", "udpout://sitl:14540",
               "--sensor", "socket://sitl:5760",
-              "--strategy", "hybrid", "--scenario", "mondego",
+              "--strategy", "hybrid", "--scenario", "mondego", "--truth",
               "--log", "/runs/mission"]
-    expose: ["14540/udp"]
 
   mavproxy:
     <<: *image
     profiles: ["gcs"]
     entrypoint: ["mavproxy.py"]
-    command: ["--master=udpin:0.0.0.0:14551", "--out=udpout:host.docker.internal:14550",
+    command: ["--master=udpout:sitl:14551", "--out=udpout:host.docker.internal:14550",
               "--daemon", "--non-interactive", "--state-basedir=/runs/mavproxy"]
     extra_hosts: ["host.docker.internal:host-gateway"]
