@@ -487,7 +487,12 @@ class DeriveParameters(OslBehaviour):
 
 
 def parameters_from_summary(summary: Any) -> BeliefParameters:
-    raise NotImplementedError
+    """The decision inputs from a ``metrics.BeliefSummary``."""
+    edges = summary.boundaries
+    return BeliefParameters(estimate_m=(float(summary.mean[0]), float(summary.mean[1])),
+                            uncertainty_m=float(summary.uncertainty_m), source_std_m=tuple(summary.source_std_m),
+                            plume_width_m=float(summary.plume_width_m), far_edge_m=tuple(edges.farther_xy_m),
+                            far_edge_distance_m=float(edges.farther_distance_m))
 
 
 # --------------------------------------------------------------------------- supporting behaviours
