@@ -103,7 +103,8 @@ def test_resample_kernel_matches_numpy_reference_bit_for_bit():
     sd *= 20.0  # large jitters reach the reflecting bounds
     ref_theta, ref_llh = reference_resample(theta, llh, w, copy.deepcopy(rng), sd, bounds)
     got_theta, got_llh = theta.copy(), llh.copy()
-    resample(got_theta, got_llh, w, rng, sd, bounds, np.empty(n, np.int64), np.empty((5, n)), np.empty(n))
+    resample(got_theta, got_llh, w, rng, sd, bounds, np.empty(n, np.int64), np.empty(n, np.int64), np.empty((5, n)),
+             np.empty(n))
     assert np.array_equal(got_theta, ref_theta) and np.array_equal(got_llh, ref_llh)
     assert np.all(got_theta >= bounds[0][:, None]) and np.all(got_theta <= bounds[1][:, None])
     assert not np.isin(llh[w == 0], got_llh).any()

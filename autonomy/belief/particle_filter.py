@@ -191,32 +191,39 @@ def jitter_scales(theta: np.ndarray, w: np.ndarray, rough: float, floor_sd: np.n
 
 @njit(cache=True, error_model="numpy")
 def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator, sd: np.ndarray,
-             bounds: np.ndarray, parent: np.ndarray, theta_new: np.ndarray, llh_new: np.ndarray) -> None:
+             bounds: np.ndarray, parent: np.ndarray, parent_scratch: np.ndarray, theta_new: np.ndarray,
+             llh_new: np.ndarray) -> None:
     """Systematic resampling of ``theta`` (5, N) and ``llh`` in place by the weights ``w``, then a
     Gaussian jitter of ``sd`` on every copy after the first of each parent, reflected into ``bounds``
-    ((2, 5): low, high). Draws one uniform, then 5 normals per jittered copy, copy by copy."""
+    ((2, 5): low, high). Draws one uniform, then 5 normals per jittered copy, copy by copy, into
+    ``theta_new`` (scratch, as are ``parent``, ``parent_scratch`` and ``llh_new``)."""
     n = w.shape[0]
     n_dim = theta.shape[0]
     systematic_parents(w, rng.random(), parent)
     for m in range(n):
         llh_new[m] = llh[parent[m]]
-    for d in range(n_dim):
-        row, new = theta[d], theta_new[d]
-        for m in range(n):
-            new[m] = row[parent[m]]
-    for m in range(1, n):
-        if parent[m] != parent[m - 1]:
-            continue
-        for d in range(n_dim):
-            lo, hi = bounds[0, d], bounds[1, d]
-            v = theta_new[d, m] + sd[d] * rng.standard_normal()
-            if v < lo:
-                v = 2.0 * lo - v
-            elif v > hi:
-                v = 2.0 * hi - v
-            theta_new[d, m] = min(max(v, lo), hi)
-    theta[:, :] = theta_new
     llh[:] = llh_new
+    # the jittered copies (branch-free list, then branch-free loops), and their normals copy by copy
+    dup = parent_scratch
+    n_dup = 0
+    for m in range(1, n):
+        dup[n_dup] = m
+        n_dup += parent[m] == parent[m - 1]
+    normals = theta_new.ravel()
+    for j in range(n_dup * n_dim):
+        normals[j] = rng.standard_normal()
+    row_new = llh_new  # free again: llh is done
+    for d in range(n_dim):
+        row = theta[d]
+        for m in range(n):
+            row_new[m] = row[parent[m]]
+        lo, hi, s = bounds[0, d], bounds[1, d], sd[d]
+        for j in range(n_dup):
+            m = dup[j]
+            v = row_new[m] + s * normals[j * n_dim + d]
+            v = 2.0 * lo - v if v < lo else (2.0 * hi - v if v > hi else v)
+            row_new[m] = lo if v < lo else (hi if v > hi else v)
+        row[:] = row_new
 
 
 class ParticleBelief:
@@ -264,6 +271,7 @@ class ParticleBelief:
         self._llh = np.zeros(n)
         self._state = np.array([0.0, float(n), float(n)])
         self._parent = np.empty(n, dtype=np.int64)
+        self._dup = np.empty(n, dtype=np.int64)
         self._theta_new = np.empty((5, n))
         self._llh_new = np.empty(n)
         self._sd = np.empty(5)
@@ -363,7 +371,7 @@ class ParticleBelief:
 
     def _resample(self) -> None:
         jitter_scales(self._theta, self._w, self.search.roughening, self._floor_sd, self._sd)
-        resample(self._theta, self._llh, self._w, self._rng, self._sd, self._bounds, self._parent,
+        resample(self._theta, self._llh, self._w, self._rng, self._sd, self._bounds, self._parent, self._dup,
                  self._theta_new, self._llh_new)
         self._plume.set_particles(self._theta)
         self._logw[:] = 0.0

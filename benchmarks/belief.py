@@ -1,0 +1,133 @@
+"""Belief benchmark: microseconds per particle-filter update and per decision, N = 5000, one core.
+
+An update is what the 2 Hz loop pays per reading: likelihood + normalisation + conditional
+resampling. A decision adds the metrics the strategy reads (``summary``). Streams, all in the s3
+geometry (water 3 m deep, sensor and assumed source at 0.5 m, flow 1 m/s towards west, Table 1 prior):
+
+- ``zigzag Q=100``: a zig-zag upflow from 80 m downstream of a Q = 100 g/s Gaussian plume to 20 m past
+  its source (800 readings); the belief converges, so late on nearly every particle sees every reading;
+- ``zigzag Q=20``: the same path and the scenarios' Q = 20 g/s (weak readings: the cloud stays broad);
+- ``worst case``: a converged cloud 5-15 m upstream of the agent, detections every step: every
+  particle is evaluated at every reading.
+
+Each stream is run ``--repeats`` times from the same seed; the best mean and the spread of the means
+are printed (the machine is shared: timings are noisy). Run: ``python benchmarks/belief.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from autonomy.belief import ParticleBelief, concentration, concentration_reference, summary
+from autonomy.config import SearchParams
+
+SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
+GEO = dict(water_depth_m=3.0, sensor_depth_m=0.5, source_depth_m=0.5)
+FLOW = dict(flow_speed_mps=1.0, flow_direction_rad=math.pi)
+PAPER_S_PER_MISSION, PAPER_DECISIONS = 3.42, 16  # Orange Pi 3, field trials (paper, section 5.2)
+
+
+def zigzag(x0: float = 60.0, x1: float = 160.0, half_width_m: float = 8.0) -> np.ndarray:
+    step, ang, pts, x, y, side = 0.25, math.radians(60.0), [], x0, 0.0, 1
+    while x < x1:
+        x += step * math.cos(ang)
+        y += side * step * math.sin(ang)
+        if abs(y) > half_width_m:
+            side = -side
+        pts.append((x, y))
+    return np.array(pts)
+
+
+def readings(path: np.ndarray, q_gps: float) -> np.ndarray:
+    truth = np.array([140.0, 2.0, q_gps, 0.05, 0.02])
+    c = np.array([concentration(x, y, truth, **FLOW, **GEO)[0] for x, y in path])
+    return np.maximum(c + np.random.default_rng(1).normal(0.0, 0.1, c.size), 0.0)
+
+
+def converged(n: int) -> ParticleBelief:
+    rng = np.random.default_rng(3)
+    theta = np.column_stack([rng.normal(141.0, 1.5, n), rng.normal(2.0, 1.0, n), rng.uniform(50.0, 150.0, n),
+                             rng.uniform(0.03, 0.07, n), rng.uniform(0.01, 0.03, n)])
+    b = ParticleBelief(replace(SEARCH, n_particles=n), rng=np.random.default_rng(4), **GEO)
+    b.set_particles(np.clip(theta, [50, -15, 0.01, 0.001, 0.001], [200, 15, 1000, 0.2, 0.2]))
+    return b
+
+
+def run(make: callable, path: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, ParticleBelief]:
+    b = make()
+    times = np.empty(len(z))
+    clock = time.perf_counter
+    for i, ((x, y), zi) in enumerate(zip(path, z, strict=True)):
+        t = clock()
+        b.update(x, y, zi)
+        times[i] = clock() - t
+    return times * 1e6, b
+
+
+def report(name: str, make: callable, path: np.ndarray, z: np.ndarray, repeats: int) -> float:
+    means, best = [], None
+    for _ in range(repeats):
+        t, b = run(make, path, z)
+        means.append(t.mean())
+        if best is None or t.mean() < best[0].mean():
+            best = (t, b)
+    t, b = best
+    print(f"{name:<16} {len(z):>5} updates  mean {t.mean():6.1f} us (spread {min(means):.1f}-{max(means):.1f})  "
+          f"median {np.median(t):6.1f}  p90 {np.percentile(t, 90):6.1f}  resamples {b.n_resamples:>3}  "
+          f"particles seen per reading {b.n_seen_last if False else ''}".rstrip())
+    return float(t.mean())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--particles", type=int, default=SEARCH.n_particles)
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
+    n = args.particles
+    params = replace(SEARCH, n_particles=n)
+    path = zigzag()
+    z100, z20 = readings(path, 100.0), readings(path, 20.0)
+    run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path[:50], z100[:50])  # compile
+    print(f"belief benchmark: N = {n}, one core, best of {args.repeats}")
+    mean_100 = report("zigzag Q=100", lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO),
+                      path, z100, args.repeats)
+    report("zigzag Q=20", lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z20, args.repeats)
+    near = np.column_stack([np.linspace(126.0, 135.0, 400), 2.0 + np.sin(np.arange(400) / 7.0)])
+    z_near = np.array([float(converged(1).predict(x, y, np.array([141.0, 2.0, 100.0, 0.05, 0.02]))[0])
+                       for x, y in near])
+    report("worst case", lambda: converged(n), near, z_near, args.repeats)
+
+    _, b = run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)
+    x, y = path[-1]
+    summary(b, x, y)
+    best = min(_timed(lambda: summary(b, x, y), 50) for _ in range(args.repeats))
+    print(f"summary (metrics) {best:6.1f} us;  one decision = update + summary: {mean_100 + best:6.1f} us")
+    # a field mission: the paper's 156 s at 2 Hz, 16 decisions
+    n_updates = int(156.07 * 2)
+    mission_s = (n_updates * mean_100 + PAPER_DECISIONS * best) * 1e-6
+    print(f"a 156 s mission (312 updates, 16 decisions): {mission_s * 1e3:.1f} ms of belief computation, "
+          f"{mission_s / PAPER_DECISIONS * 1e3:.2f} ms per decision; the paper's boat: {PAPER_S_PER_MISSION} s, "
+          f"{PAPER_S_PER_MISSION / PAPER_DECISIONS * 1e3:.0f} ms per decision (Orange Pi 3, whole strategy)")
+    ref_b = ParticleBelief(params, rng=np.random.default_rng(0), **GEO)
+    t = min(_timed(lambda: concentration_reference(100.0, 0.0, ref_b.particles, **FLOW, **GEO), 3)
+            for _ in range(3))
+    print(f"for scale: the numpy reference model alone takes {t:,.0f} us per reading")
+
+
+def _timed(f: callable, k: int) -> float:
+    t = time.perf_counter()
+    for _ in range(k):
+        f()
+    return (time.perf_counter() - t) / k * 1e6
+
+
+if __name__ == "__main__":
+    main()
