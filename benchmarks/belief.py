@@ -59,28 +59,28 @@ def converged(n: int) -> ParticleBelief:
     return b
 
 
-def run(make: callable, path: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, ParticleBelief]:
+def run(make: callable, path: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, ParticleBelief]:
+    """Per-update times (us) and particles updated per reading, one pass over the stream."""
     b = make()
     times = np.empty(len(z))
+    seen = np.empty(len(z))
     clock = time.perf_counter
     for i, ((x, y), zi) in enumerate(zip(path, z, strict=True)):
         t = clock()
         b.update(x, y, zi)
         times[i] = clock() - t
-    return times * 1e6, b
+        seen[i] = b.n_seen_last
+    return times * 1e6, seen, b
 
 
 def report(name: str, make: callable, path: np.ndarray, z: np.ndarray, repeats: int) -> float:
-    means, best = [], None
-    for _ in range(repeats):
-        t, b = run(make, path, z)
-        means.append(t.mean())
-        if best is None or t.mean() < best[0].mean():
-            best = (t, b)
-    t, b = best
-    print(f"{name:<16} {len(z):>5} updates  mean {t.mean():6.1f} us (spread {min(means):.1f}-{max(means):.1f})  "
-          f"median {np.median(t):6.1f}  p90 {np.percentile(t, 90):6.1f}  resamples {b.n_resamples:>3}  "
-          f"particles seen per reading {b.n_seen_last if False else ''}".rstrip())
+    """Print the best of ``repeats`` passes (by mean) and the spread of the means; return the best mean."""
+    passes = [run(make, path, z) for _ in range(repeats)]
+    means = [p[0].mean() for p in passes]
+    t, seen, b = passes[int(np.argmin(means))]
+    print(f"{name:<13}{len(z):>4} updates: mean {t.mean():5.1f} us (means {min(means):.1f}-{max(means):.1f}), "
+          f"median {np.median(t):5.1f}, p90 {np.percentile(t, 90):5.1f}; {b.n_resamples:>2} resamples; "
+          f"{seen.mean():4.0f} particles updated per reading")
     return float(t.mean())
 
 
@@ -95,7 +95,7 @@ def main() -> None:
     params = replace(SEARCH, n_particles=n)
     path = zigzag()
     z100, z20 = readings(path, 100.0), readings(path, 20.0)
-    run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path[:50], z100[:50])  # compile
+    run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path[:300], z100[:300])  # compile
     print(f"belief benchmark: N = {n}, one core, best of {args.repeats}")
     mean_100 = report("zigzag Q=100", lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO),
                       path, z100, args.repeats)
@@ -105,7 +105,7 @@ def main() -> None:
                        for x, y in near])
     report("worst case", lambda: converged(n), near, z_near, args.repeats)
 
-    _, b = run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)
+    _, _, b = run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)
     x, y = path[-1]
     summary(b, x, y)
     best = min(_timed(lambda: summary(b, x, y), 50) for _ in range(args.repeats))

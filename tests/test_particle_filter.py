@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from autonomy.belief import ParticleBelief, concentration, concentration_reference, estimate_mean, uncertainty_m
-from autonomy.belief.particle_filter import jitter_scales, resample
+from autonomy.belief.particle_filter import DENSE_FRACTION, jitter_scales, resample
 from autonomy.config import SearchParams
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
@@ -54,10 +54,11 @@ def test_update_kernel_matches_numpy_reference(likelihood):
     readings = plume_readings(path, truth, 0.1, seed=5)
     readings[-1] = 800.0  # far above the model: re-bases the linear weights
     log_w = np.zeros(b.n_particles)
-    in_play = []
+    in_play, seen = [], []
     for (x, y), z in zip(path, readings, strict=True):
         log_w += reference_log_likelihood(b, x, y, z)
         assert b.update(x, y, z)
+        seen.append(b.n_seen_last / b.n_particles)
         ref = np.exp(log_w - log_w.max())
         ref /= ref.sum()
         # weights below exp(-600) of the largest are stored as 0
@@ -68,6 +69,7 @@ def test_update_kernel_matches_numpy_reference(likelihood):
         assert np.ptp(diff) <= 1e-9 * max(1.0, np.abs(log_w).max())
     assert b.n_resamples == 0
     assert min(in_play[:-1]) > 100  # many particles in play: the comparison means something
+    assert min(seen) < DENSE_FRACTION < max(seen)  # both the sparse and the dense update ran
 
 
 def reference_resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator,

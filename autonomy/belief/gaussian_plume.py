@@ -163,8 +163,8 @@ def particle_constants(theta_t: np.ndarray, flow_speed_mps: float, water_depth_m
 G_A, G_INV_A, G_E, G_EXP_E, G_BOUND = range(5)
 N_GEO = 5
 # Rows of PlumeKernel.pack, written by plume_select for the selected particles only.
-K_THIN_E, K_THIN_KZA, K_THIN_C, K_THICK_Q, K_THICK_C = range(5)
-N_PACK = 5
+K_THIN_E, K_THIN_EX, K_THIN_KZA, K_THIN_C, K_THICK_Q, K_THICK_C = range(6)
+N_PACK = 6
 
 
 class PlumeKernel:
@@ -255,24 +255,27 @@ def plume_evaluate(n_thin: int, n_thick: int, thin_i: np.ndarray, thick_i: np.nd
     ``len(img_d2)`` exps per thin plume and one per thick one (``q``, then N_SERIES multiply-adds)."""
     kz, pimg, pf, gq = k[C_KZ], k[C_PIMG], k[C_PF], k[C_GQ]
     a, inv_a, e, ex = geo[G_A], geo[G_INV_A], geo[G_E], geo[G_EXP_E]
-    thin_e, thin_kza, thin_c = pack[K_THIN_E], pack[K_THIN_KZA], pack[K_THIN_C]
+    thin_e, thin_ex, thin_kza, thin_c = pack[K_THIN_E], pack[K_THIN_EX], pack[K_THIN_KZA], pack[K_THIN_C]
     thick_q, thick_c = pack[K_THICK_Q], pack[K_THICK_C]
-    # thin plumes: pimg / a * sum_j exp(-E - kz d_j^2 / a), laid out image-major
+    # thin plumes: pimg / a * sum_j exp(-E - kz d_j^2 / a), laid out image-major; an image at the
+    # sensor's depth (d = 0: sensor and source at the same depth) contributes exp(-E), already known
     for t in range(n_thin):
         i = thin_i[t]
         thin_e[t] = e[i]
+        thin_ex[t] = ex[i] if img_d2[0] == 0.0 else 0.0
         thin_kza[t] = kz[i] * inv_a[i]
         thin_c[t] = pimg[i] * inv_a[i]
-    n_d = img_d2.shape[0]
+    s0 = 1 if img_d2[0] == 0.0 else 0
+    n_d = img_d2.shape[0] - s0
     for s in range(n_d):
         for t in range(n_thin):
-            xs[s * n_thin + t] = -thin_e[t] - thin_kza[t] * img_d2[s]
+            xs[s * n_thin + t] = -thin_e[t] - thin_kza[t] * img_d2[s0 + s]
     exp_batch(xs, n_thin * n_d, bits)
-    for s in range(1, n_d):
+    for s in range(n_d):
         for t in range(n_thin):
-            xs[t] += xs[s * n_thin + t]
+            thin_ex[t] += xs[s * n_thin + t]
     for t in range(n_thin):
-        thin_c[t] *= xs[t]
+        thin_c[t] *= thin_ex[t]
     # thick plumes: pf exp(-E) / sqrt(a) * F(q)
     for t in range(n_thick):
         i = thick_i[t]
@@ -281,6 +284,24 @@ def plume_evaluate(n_thin: int, n_thick: int, thin_i: np.ndarray, thick_i: np.nd
     exp_batch(thick_q, n_thick, bits)
     for t in range(n_thick):
         thick_c[t] *= series(thick_q[t], coef)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def plume_thick_dense(k: np.ndarray, geo: np.ndarray, coef: np.ndarray, lin: float, quad: float, threshold: float,
+                      q: np.ndarray, out: np.ndarray, bits: np.ndarray) -> None:
+    """Dense twin of :func:`plume_select` + :func:`plume_evaluate` for thick plumes: ``out[i]`` = C of
+    particle ``i`` if :func:`plume_select` would list it as thick, else 0, for every particle at once
+    (no gathers: vectorised; cheaper when most particles are selected). ``q``: scratch of length N."""
+    pf, gq, asw = k[C_PF], k[C_GQ], k[C_ASW]
+    a, inv_a, ex, ub = geo[G_A], geo[G_INV_A], geo[G_EXP_E], geo[G_BOUND]
+    n = a.shape[0]
+    for i in range(n):
+        q[i] = -gq[i] * (a[i] if a[i] > A_MIN_M else A_MIN_M)
+    exp_batch(q, n, bits)
+    for i in range(n):
+        c = pf[i] * math.sqrt(inv_a[i]) * ex[i] * series(q[i], coef)
+        keep = (a[i] > asw[i]) & (ub[i] * (lin + quad * ub[i]) > threshold)
+        out[i] = c if keep else 0.0
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, inline="always")

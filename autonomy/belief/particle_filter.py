@@ -36,18 +36,22 @@ from autonomy.belief.batch_exp import exp_batch
 from autonomy.belief.gaussian_plume import (
     FLUSH,
     K_THICK_C,
+    K_THICK_Q,
     K_THIN_C,
     PlumeKernel,
     as_theta,
     plume_evaluate,
     plume_prepare,
     plume_select,
+    plume_thick_dense,
 )
 from autonomy.config import SearchParams
 
 LIKELIHOODS: tuple[str, ...] = ("gaussian", "censored")
 DELTA_SKIP = 1e-12
 """A particle whose log-weight would change by less than this is not updated."""
+DENSE_FRACTION = 0.7
+"""When more than this fraction of the particles see a reading, they are updated densely."""
 _REBASE_HIGH = 1e100  # the linear weights are re-based on the log-weights when their sum leaves this range
 _REBASE_LOW = 1e-100
 _INV_SQRT_2PI = 0.3989422804014327
@@ -107,6 +111,19 @@ def _apply_gains(ids: np.ndarray, gains: np.ndarray, count: int, shift: float, l
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _apply_gains_dense(gains: np.ndarray, shift: float, logw: np.ndarray, w: np.ndarray, llh: np.ndarray,
+                       xs: np.ndarray, bits: np.ndarray) -> None:
+    """Add ``gains`` (0 where a particle is not updated) to every log-weight; refresh every weight."""
+    n = logw.shape[0]
+    for i in range(n):
+        logw[i] += gains[i]
+        llh[i] += gains[i]
+        xs[i] = logw[i] - shift
+    exp_batch(xs, n, bits)
+    w[:] = xs[:n]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _gains(c: np.ndarray, count: int, z: float, censored: bool, par: np.ndarray) -> None:
     """Replace the concentrations ``c[:count]`` by their log-likelihood gains."""
     if censored:
@@ -126,6 +143,7 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
                       llh: np.ndarray, state: np.ndarray) -> int:
     """Apply one reading ``z`` taken at ``(x, y)`` and refresh the weight sums; returns how many particles
     could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s."""
+    n = logw.shape[0]
     sigma = par[P_SIGMA]
     censored = par[P_CENSORED] > 0.0 and z < par[P_TAU]
     # |gain| <= ub * (lin + quad * ub) for every C <= ub
@@ -136,11 +154,21 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
         lin, quad = z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
     plume_prepare(x, y, cos_d, sin_d, k, geo, bits)
     n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
-    plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
     shift = state[S_SHIFT]
-    for ids, c, count in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
-        _gains(c, count, z, censored, par)
-        _apply_gains(ids, c, count, shift, logw, w, llh, xs, bits)
+    if not censored and n_thin + n_thick > DENSE_FRACTION * n:
+        # most particles see the reading: thick plumes and the weights densely, the same numbers
+        plume_evaluate(n_thin, 0, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
+        c = pack[K_THICK_C]
+        plume_thick_dense(k, geo, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], c, bits)
+        for t in range(n_thin):
+            c[thin_i[t]] = pack[K_THIN_C, t]
+        _gains(c, n, z, False, par)
+        _apply_gains_dense(c, shift, logw, w, llh, xs, bits)
+    else:
+        plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
+        for ids, c, count in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
+            _gains(c, count, z, censored, par)
+            _apply_gains(ids, c, count, shift, logw, w, llh, xs, bits)
     weight_sums(w, state)
     if not _REBASE_LOW <= state[S_SUM_W] <= _REBASE_HIGH:
         rebase(logw, w, state, xs, bits)
