@@ -136,6 +136,17 @@ class StaticPlume:
         return self.q / (2 * math.pi * d * math.sqrt(self.dy * self.dz)) * math.exp(-self.u * r * r / (4 * self.dy * d))
 
 
+class IntermittentPlume:
+    """The plume seen through patchy turbulence: each reading is 0 with probability ``gap_probability``."""
+
+    def __init__(self, plume: StaticPlume, gap_probability: float, rng) -> None:
+        self.plume, self.p, self.rng = plume, gap_probability, rng
+        self.source_m = plume.source_m
+
+    def concentration(self, x_m: float, y_m: float) -> float:
+        return 0.0 if self.rng.random() < self.p else self.plume.concentration(x_m, y_m)
+
+
 class Outcome:
     """How a scripted episode ended."""
 

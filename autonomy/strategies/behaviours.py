@@ -24,6 +24,7 @@ from typing import Any
 import py_trees
 from py_trees.common import Access, Status
 
+from autonomy.belief import metrics
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.ports import ConductivitySensor, Sample, Vehicle
 from autonomy.strategies import moves
@@ -477,8 +478,6 @@ class DeriveParameters(OslBehaviour):
         super().__init__("Belief-Derived Parameters", namespace=namespace)
 
     def update(self) -> Status:
-        from autonomy.belief import metrics
-
         x, y = self.helm.position_m()
         summary = metrics.summary(self.belief, x, y)
         self.bb.set("state/summary", summary)

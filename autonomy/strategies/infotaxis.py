@@ -1,6 +1,7 @@
 """Infotaxis (Vergassola, Villermaux and Shraiman, Nature 2007) on the particle belief: at each goal
-arrival, of ``infotaxis_directions`` candidate moves of ``infotaxis_step_m``, take the one that
-minimises the expected entropy of the source position after a reading there.
+arrival, of ``infotaxis_directions`` candidate moves of ``infotaxis_step_m`` (and the estimated source
+when it is nearer than a step), take the one that minimises the expected entropy of the source
+position after a reading there.
 
 Entropy is that of the belief's (x_s, y_s) marginal on a grid of ``infotaxis_cell_m`` cells. The
 reading z at a candidate r follows the belief's Gaussian likelihood, z ~ N(C(theta_i; r), sigma_m^2),
@@ -104,30 +105,34 @@ class InfotaxisStep(Decide):
         super().__init__("Infotaxis Step", search, params, namespace=namespace)
         self.edges = outcome_edges(search, params.infotaxis_outcomes)
 
-    def decide(self) -> Move:
-        from autonomy.belief import gaussian_plume
+    def candidates(self, here: moves.Point) -> list[moves.Point]:
+        """``infotaxis_directions`` steps of ``infotaxis_step_m``, the first upflow, and the estimated
+        source itself when it is nearer than a step (else a lattice of fixed steps may never come within
+        theta_2 of it)."""
+        upflow = moves.upflow_rad(self.search.flow_direction_rad)
+        n, step = self.params.infotaxis_directions, self.params.infotaxis_step_m
+        points = [moves.leg(here, upflow + 2 * math.pi * j / n, step) for j in range(n)]
+        estimate = self.parameters.estimate_m
+        if moves.distance_m(here, estimate) < step:
+            points.append(estimate)
+        return points
 
+    def decide(self) -> Move:
         b = self.belief
         particles, weights = b.particles, b.weights
         cells, n_cells = source_cells(particles[:, :2], self.params.infotaxis_cell_m)
         here = self.helm.position_m()
-        upflow = moves.upflow_rad(self.search.flow_direction_rad)
-        n = self.params.infotaxis_directions
-        best, best_goal, best_heading = math.inf, here, upflow
-        for j in range(n):
-            heading = upflow + 2 * math.pi * j / n
-            goal = moves.leg(here, heading, self.params.infotaxis_step_m)
-            conc = gaussian_plume.concentration(
-                goal[0], goal[1], particles, flow_speed_mps=self.search.flow_speed_mps,
-                flow_direction_rad=self.search.flow_direction_rad, water_depth_m=b.water_depth_m,
-                sensor_depth_m=b.sensor_depth_m, source_depth_m=b.source_depth_m)
-            found = np.hypot(particles[:, 0] - goal[0], particles[:, 1] - goal[1]) < self.search.theta2_m
-            value = expected_entropy(conc, weights, found, cells, n_cells, self.edges, self.search.sigma_m_gpm3)
-            if value < best:
-                best, best_goal, best_heading = value, goal, heading
-        return Move((best_goal,), {"expected_entropy_nats": best, "entropy_nats": entropy(weights, cells, n_cells),
-                                   "angle_rad": moves.wrap_rad(best_heading),
-                                   "length_m": self.params.infotaxis_step_m})
+        values = []
+        points = self.candidates(here)
+        for x, y in points:
+            found = np.hypot(particles[:, 0] - x, particles[:, 1] - y) < self.search.theta2_m
+            values.append(expected_entropy(b.predict(x, y, particles), weights, found, cells, n_cells, self.edges,
+                                           self.search.sigma_m_gpm3))
+        best = int(np.argmin(values))
+        goal = points[best]
+        return Move((goal,), {"expected_entropy_nats": values[best], "entropy_nats": entropy(weights, cells, n_cells),
+                              "candidate": best, "length_m": moves.distance_m(here, goal),
+                              "angle_rad": math.atan2(goal[1] - here[1], goal[0] - here[0])})
 
 
 def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py_trees.behaviour.Behaviour:
