@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from autonomy.belief.gaussian_plume import concentration, concentration_reference, geometry_tables
 
@@ -143,3 +145,16 @@ def test_bad_theta_is_refused(theta):
     with pytest.raises(ValueError, match="theta"):
         concentration(0.0, 0.0, theta, flow_speed_mps=1.0, flow_direction_rad=0.0, water_depth_m=3.0,
                       sensor_depth_m=0.5, source_depth_m=0.5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(depth=st.floats(0.3, 20.0), z_frac=st.floats(0.0, 1.0), h_frac=st.floats(0.0, 1.0),
+       u=st.floats(0.1, 3.0), u_d=st.floats(-math.pi, math.pi), a=st.floats(1e-3, 300.0), c=st.floats(-30.0, 30.0),
+       q=st.floats(0.01, 1000.0), dy=st.floats(0.001, 0.2), dz=st.floats(0.001, 0.2))
+def test_kernel_matches_reference_anywhere(depth, z_frac, h_frac, u, u_d, a, c, q, dy, dz):
+    # the agent a metres downstream and c to the left of a source at the origin
+    x, y = a * math.cos(u_d) - c * math.sin(u_d), a * math.sin(u_d) + c * math.cos(u_d)
+    theta = np.array([0.0, 0.0, q, dy, dz])
+    got, ref = both(x, y, theta, flow_speed_mps=u, flow_direction_rad=u_d, water_depth_m=depth,
+                    sensor_depth_m=z_frac * depth, source_depth_m=h_frac * depth)
+    np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-200)

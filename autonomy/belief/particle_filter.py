@@ -13,8 +13,10 @@ Weights live as log-weights. One update adds to each log-weight its log-likeliho
 that of a particle predicting ``C = 0``, so particles that cannot see the reading (upstream of the
 agent, or far crosswind) get exactly 0 and are skipped: a cheap upper bound of C rules out every
 particle whose change would be below ``DELTA_SKIP``. The linear weights ``exp(logw - shift)`` are
-refreshed only where a log-weight changed, and the whole cloud is re-based only when the weights
-drift towards overflow or underflow ("lazy normalisation"). When the effective sample size falls
+refreshed only where a log-weight changed (or, when most particles see the reading, all at once in a
+vectorised pass, to the same numbers), their sums kept for the normalisation and the effective sample
+size, and the cloud is re-based on its largest log-weight only when the weights drift towards overflow
+or underflow ("lazy normalisation"). When the effective sample size falls
 below ``resample_ess_fraction * N`` the cloud is resampled systematically; every duplicate copy of
 a particle is moved by a Gaussian jitter (roughening) of ``roughening`` weighted standard
 deviations per component, never less than ``roughening_floor`` of the prior width, reflected into
@@ -99,6 +101,7 @@ def censored_gain(c: float, par: np.ndarray) -> float:
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _apply_gains(ids: np.ndarray, gains: np.ndarray, count: int, shift: float, logw: np.ndarray, w: np.ndarray,
                  llh: np.ndarray, xs: np.ndarray, bits: np.ndarray) -> None:
+    """Add ``gains[:count]`` to the log-weights of particles ``ids[:count]``; refresh their weights."""
     for t in range(count):
         i = ids[t]
         lw = logw[i] + gains[t]
@@ -289,9 +292,8 @@ class ParticleBelief:
         par = np.zeros(N_PARAMS)
         par[P_SIGMA], par[P_TAU], par[P_PMISS] = search.sigma_m_gpm3, search.tau_d_gpm3, search.miss_probability
         par[P_CENSORED] = 1.0 if likelihood == "censored" else 0.0
-        pm = search.miss_probability
-        par[P_LOG_P0] = math.log(pm + (1.0 - pm) * 0.5 * math.erfc(-search.tau_d_gpm3 / (search.sigma_m_gpm3
-                                                                                         * math.sqrt(2.0))))
+        pm, no_plume = search.miss_probability, search.tau_d_gpm3 / (search.sigma_m_gpm3 * math.sqrt(2.0))
+        par[P_LOG_P0] = math.log(pm + (1.0 - pm) * 0.5 * math.erfc(-no_plume))  # p(no detection | C = 0)
         self._par = par
         self._ess_min = search.resample_ess_fraction * n
         self._logw = np.zeros(n)
