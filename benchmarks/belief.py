@@ -95,7 +95,7 @@ def main() -> None:
     params = replace(SEARCH, n_particles=n)
     path = zigzag()
     z100, z20 = readings(path, 100.0), readings(path, 20.0)
-    run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path[:300], z100[:300])  # compile
+    run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)  # load the kernels
     print(f"belief benchmark: N = {n}, one core, best of {args.repeats}")
     mean_100 = report("zigzag Q=100", lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO),
                       path, z100, args.repeats)
