@@ -6,7 +6,7 @@ geometry (water 3 m deep, sensor and assumed source at 0.5 m, flow 1 m/s towards
 
 - ``zigzag Q=100``: a zig-zag upflow from 80 m downstream of a Q = 100 g/s Gaussian plume to 20 m past
   its source (800 readings); the belief converges, so late on nearly every particle sees every reading;
-- ``zigzag Q=20``: the same path and the scenarios' Q = 20 g/s (weak readings: the cloud stays broad);
+- ``zigzag Q=20``: the same path, Q = 20 g/s near the scenarios' 17-18 g/s (weak readings: the cloud stays broad);
 - ``worst case``: a converged cloud 5-15 m upstream of the agent, detections every step: every
   particle is evaluated at every reading.
 
