@@ -25,4 +25,4 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info
-	find . -path ./.venv -prune -o \( -name '*.nbi' -o -name '*.nbc' \) -print -delete  # numba caches
+	find . \( -name '*.nbi' -o -name '*.nbc' \) -delete  # numba caches (.venv is gone already)
