@@ -227,11 +227,12 @@ def test_set_particles_and_predict():
     (dict(likelihood="poisson"), ValueError, "likelihood"),
     (dict(rng=np.random.RandomState(0)), TypeError, "Generator"),
     (dict(sensor_depth_m=5.0), ValueError, "sensor_depth_m"),
+    (dict(search=replace(SEARCH, miss_probability=0.0)), ValueError, "miss_probability"),
 ])
 def test_bad_construction_is_named(kwargs, error, match):
-    args = dict(rng=np.random.default_rng(0), **GEO) | kwargs
+    args = dict(search=SEARCH, rng=np.random.default_rng(0), **GEO) | kwargs
     with pytest.raises(error, match=match):
-        ParticleBelief(SEARCH, **args)
+        ParticleBelief(**args)
 
 
 def test_non_finite_agent_position_is_an_error():

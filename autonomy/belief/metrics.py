@@ -46,13 +46,12 @@ def source_std_m(b: ParticleBelief) -> tuple[float, float]:
     return float(math.sqrt(max(cov[0, 0], 0.0))), float(math.sqrt(max(cov[1, 1], 0.0)))
 
 
-def _downstream(b: ParticleBelief, theta: np.ndarray, x_m: float, y_m: float) -> tuple[float, float]:
-    """The agent's downstream and leftward (crosswind) offsets from the source of ``theta``."""
+def _downstream(b: ParticleBelief, theta: np.ndarray, x_m: float, y_m: float) -> float:
+    """The agent's downstream distance from the source of ``theta`` (negative upstream)."""
     if not (math.isfinite(x_m) and math.isfinite(y_m)):
         raise ValueError(f"agent position must be finite, got ({x_m!r}, {y_m!r})")
     u_d = b.search.flow_direction_rad
-    dx, dy = x_m - theta[X_S], y_m - theta[Y_S]
-    return float(dx * math.cos(u_d) + dy * math.sin(u_d)), float(-dx * math.sin(u_d) + dy * math.cos(u_d))
+    return float((x_m - theta[X_S]) * math.cos(u_d) + (y_m - theta[Y_S]) * math.sin(u_d))
 
 
 def _sigma_y(b: ParticleBelief, theta: np.ndarray, along_m: float) -> float:
@@ -63,7 +62,7 @@ def plume_width_m(b: ParticleBelief, x_m: float, y_m: float) -> float:
     """The estimated plume width ``sigma_y = sqrt(2 D_y a / u_s)`` at the agent, ``a`` being its
     downstream distance from the estimated source (weighted mean); 0 upstream of it."""
     theta = estimate_mean(b)
-    return _sigma_y(b, theta, _downstream(b, theta, x_m, y_m)[0])
+    return _sigma_y(b, theta, _downstream(b, theta, x_m, y_m))
 
 
 @dataclass(frozen=True)
@@ -101,7 +100,7 @@ def plume_boundaries(b: ParticleBelief, x_m: float, y_m: float) -> PlumeBoundari
 
 
 def _boundaries(b: ParticleBelief, theta: np.ndarray, x_m: float, y_m: float) -> PlumeBoundaries:
-    along, _ = _downstream(b, theta, x_m, y_m)
+    along = _downstream(b, theta, x_m, y_m)
     u_d = b.search.flow_direction_rad
     ux, uy = math.cos(u_d), math.sin(u_d)
     cx, cy = float(theta[X_S] + along * ux), float(theta[Y_S] + along * uy)
@@ -148,6 +147,6 @@ def summary(b: ParticleBelief, x_m: float, y_m: float) -> BeliefSummary:
     return BeliefSummary(
         agent_xy_m=(float(x_m), float(y_m)), mean=tuple(float(v) for v in theta),
         map=tuple(float(v) for v in estimate_map(b)), uncertainty_m=math.hypot(std_x, std_y),
-        source_std_m=(std_x, std_y), plume_width_m=_sigma_y(b, theta, _downstream(b, theta, x_m, y_m)[0]),
+        source_std_m=(std_x, std_y), plume_width_m=_sigma_y(b, theta, _downstream(b, theta, x_m, y_m)),
         boundaries=_boundaries(b, theta, x_m, y_m), ess=b.ess, n_updates=b.n_updates, n_rejected=b.n_rejected,
         n_resamples=b.n_resamples)

@@ -271,6 +271,10 @@ class ParticleBelief:
             raise ValueError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got {likelihood!r}")
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        for name, ok in (("miss_probability", 0 < search.miss_probability <= 1), ("roughening", search.roughening >= 0),
+                         ("roughening_floor", search.roughening_floor > 0), ("n_particles", search.n_particles >= 1)):
+            if not ok:
+                raise ValueError(f"search.{name} out of range: {getattr(search, name)!r}")
         n = search.n_particles
         self._kernels: dict[int, PlumeKernel] = {}
         self._plume = PlumeKernel(n, flow_speed_mps=search.flow_speed_mps, flow_direction_rad=search.flow_direction_rad,
