@@ -6,7 +6,7 @@ geometry (water 3 m deep, sensor and assumed source at 0.5 m, flow 1 m/s towards
 
 - ``zigzag Q=100``: a zig-zag upflow from 80 m downstream of a Q = 100 g/s Gaussian plume to 20 m past
   its source (800 readings); the belief converges, so late on nearly every particle sees every reading;
-- ``zigzag Q=20``: the same path and the scenarios' Q = 20 g/s (weak readings: the cloud stays broad);
+- ``zigzag Q=20``: the same path, Q = 20 g/s near the scenarios' 17-18 g/s (weak readings: the cloud stays broad);
 - ``worst case``: a converged cloud 5-15 m upstream of the agent, detections every step: every
   particle is evaluated at every reading.
 
@@ -95,7 +95,7 @@ def main() -> None:
     params = replace(SEARCH, n_particles=n)
     path = zigzag()
     z100, z20 = readings(path, 100.0), readings(path, 20.0)
-    run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path[:300], z100[:300])  # compile
+    run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)  # load the kernels
     print(f"belief benchmark: N = {n}, one core, best of {args.repeats}")
     mean_100 = report("zigzag Q=100", lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO),
                       path, z100, args.repeats)
