@@ -9,6 +9,7 @@ import py_trees
 from py_trees.common import Access
 
 from autonomy.ports import Sample
+from autonomy.strategies import MissionStatus
 from autonomy.strategies.behaviours import KEYS, NAMESPACE, Helm
 from autonomy.strategies.records import DecisionRecord
 
@@ -167,8 +168,6 @@ def run_episode(mission, agent: KinematicAgent, sensor: ScriptedSensor, plume: S
                 substeps: int = 5, max_time_s: float = 1800.0, pass_radius_m: float = 2.0) -> Outcome:
     """Sample, tick, move, until the source is passed over (within ``pass_radius_m``), declared, the
     mission fails or ``max_time_s`` of mission time is spent."""
-    from autonomy.strategies import MissionStatus
-
     dt = 1.0 / rate_hz / substeps
     closest = math.inf
     while agent.time_s < max_time_s:

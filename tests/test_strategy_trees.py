@@ -1,0 +1,154 @@
+"""Whole trees on crafted beliefs and scripted readings: pre-emption on a change of detection state,
+decisions at arrival only for Fast-Cognitive, Memory Recovery and Source Declaration triggers, and the
+mission's lifecycle (blackboard cleared per episode, failures named)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import py_trees
+import pytest
+from strategy_support import KinematicAgent, ScriptedSensor
+
+from autonomy.belief.particle_filter import ParticleBelief
+from autonomy.config import SearchParams, StrategyParams
+from autonomy.strategies import Behaviour, Mission, MissionStatus, Trigger
+
+SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0), n_particles=500)
+PARAMS = StrategyParams()
+GEOMETRY = {"water_depth_m": 20.0, "sensor_depth_m": 0.0, "source_depth_m": 0.0}
+GAMMA = math.radians(PARAMS.crossflow_angle_deg)
+
+
+@pytest.fixture(autouse=True)
+def clean_blackboard():
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+
+
+def craft(belief, centre, std, seed=0):
+    """Replace the belief's particles by a Gaussian cloud around ``centre`` (Q = 200 g/s, D = 0.05 m^2/s)."""
+    rng = np.random.default_rng(seed)
+    n = SEARCH.n_particles
+    belief.set_particles(np.column_stack([rng.normal(centre[0], std[0], n), rng.normal(centre[1], std[1], n),
+                                          np.full(n, 200.0), np.full(n, 0.05), np.full(n, 0.05)]))
+
+
+def setup_mission(strategy, start, centre=(100.0, 0.0), std=(3.0, 1.0), namespace="/osl"):
+    agent, sensor = KinematicAgent(*start), ScriptedSensor()
+    belief = ParticleBelief(SEARCH, rng=np.random.default_rng(7), **GEOMETRY)
+    craft(belief, centre, std)
+    return Mission(strategy, agent, sensor, belief, SEARCH, PARAMS, namespace=namespace), agent, sensor, belief
+
+
+def reading(mission, agent, sensor, c, *, move_s=0.5):
+    agent.step(move_s)
+    sensor.push(agent.time_s, c)
+    return mission.tick()
+
+
+def heading(d):
+    return math.atan2(d.goal_m[1] - d.position_m[1], d.goal_m[0] - d.position_m[0])
+
+
+def test_hybrid_preempts_the_move_on_every_change_of_detection_state():
+    mission, agent, sensor, _ = setup_mission("hybrid", (70.0, 0.0))
+    reading(mission, agent, sensor, 20.0)
+    first = mission.record[-1]
+    assert (first.behaviour, first.trigger) == (Behaviour.SOURCE_DIRECTED, Trigger.START)
+    assert abs(heading(first)) < 0.1  # towards the estimate, upflow
+    assert first.detail["length_m"] == pytest.approx(3 * first.belief.plume_width_m, rel=1e-6)
+    reading(mission, agent, sensor, 0.0)  # contact lost mid-move
+    lost = mission.record[-1]
+    assert (lost.behaviour, lost.trigger) == (Behaviour.CROSSFLOW, Trigger.DETECTION)
+    assert agent.goal == lost.goal_m  # the new goal went out in the very tick of the reading
+    assert abs(abs(heading(lost)) - GAMMA) < 0.15
+    reading(mission, agent, sensor, 0.0)
+    assert len(mission.record) == 2  # no change, no decision (the first reading found the plume: no zig-zag)
+    reading(mission, agent, sensor, 18.0)  # contact regained
+    regained = mission.record[-1]
+    assert (regained.behaviour, regained.trigger) == (Behaviour.SOURCE_DIRECTED, Trigger.DETECTION)
+    assert agent.goal == regained.goal_m
+    assert not any(c[0] == "hold" for c in agent.commands)  # the boat never stopped in between
+    counts = mission.record.counts()
+    assert (counts.decisions, counts.switches, counts.continuations) == (3, 2, 0)
+    mission.stop()
+
+
+def test_fast_cognitive_decides_only_at_arrival():
+    mission, agent, sensor, _ = setup_mission("fast_cognitive", (70.0, 0.0))
+    reading(mission, agent, sensor, 20.0)
+    first = mission.record[-1]
+    assert first.trigger is Trigger.START and first.detail["alpha"] == 1.0
+    for c in (0.0, 20.0, 0.0):
+        reading(mission, agent, sensor, c)
+    assert mission.record[-1] is first  # detections never pre-empt
+    agent.teleport(*agent.goal)
+    reading(mission, agent, sensor, 0.0, move_s=0.0)
+    assert mission.record[-1].trigger is Trigger.ARRIVAL
+    mission.stop()
+
+
+def test_memory_recovery_goes_back_to_the_strongest_contact_when_near_a_diffuse_estimate():
+    mission, agent, sensor, belief = setup_mission("hybrid", (80.0, 0.0))
+    reading(mission, agent, sensor, 30.0)  # remembered at (80, 0)
+    agent.teleport(*agent.goal)
+    here = agent.position_m()
+    craft(belief, here, (8.0, 8.0))  # the estimate is here, but U_t ~ 11 m > theta_1
+    reading(mission, agent, sensor, math.nan, move_s=0.0)  # a rejected reading: the belief stays as crafted
+    d = mission.record[-1]
+    assert (d.behaviour, d.trigger) == (Behaviour.RECOVERY, Trigger.ARRIVAL)
+    assert d.belief.uncertainty_m > SEARCH.theta1_m
+    assert d.goal_m == pytest.approx((80.0, 0.0), abs=0.3)
+    mission.stop()
+
+
+def test_declaration_flies_the_ellipse_without_preemption_then_declares():
+    mission, agent, sensor, belief = setup_mission("hybrid", (80.0, 0.0))
+    reading(mission, agent, sensor, 30.0)
+    agent.teleport(*agent.goal)
+    here = agent.position_m()
+    craft(belief, here, (0.8, 0.4))
+    reading(mission, agent, sensor, math.nan, move_s=0.0)
+    d = mission.record[-1]
+    assert (d.behaviour, d.trigger) == (Behaviour.DECLARATION, Trigger.ARRIVAL)
+    assert d.detail["r_along_m"] == pytest.approx(2 * d.belief.source_std_m[0], rel=1e-6)
+    assert len(d.waypoints_m) == PARAMS.ellipse_points + 1
+    estimate = d.belief.mean[:2]
+    for k, waypoint in enumerate(d.waypoints_m):
+        agent.teleport(*waypoint)
+        status = reading(mission, agent, sensor, (0.0, math.nan)[k % 2], move_s=0.0)  # contact changes: ignored
+        if k < len(d.waypoints_m) - 1:
+            assert status is MissionStatus.RUNNING and mission.record[-1] is d
+    assert status is MissionStatus.DECLARED
+    assert mission.declared_source_m == pytest.approx(estimate, abs=0.2)
+    assert mission.record.declaration.time_s == agent.time_s
+    assert agent.commands[-1][0] == "hold"
+    assert not py_trees.blackboard.Blackboard.keys_filtered_by_regex("^/osl/")  # cleared for the next episode
+
+
+def test_mission_lifecycle_namespaces_and_errors():
+    mission, agent, sensor, belief = setup_mission("hybrid", (70.0, 0.0))
+    with pytest.raises(RuntimeError, match="namespace '/osl' is in use"):
+        Mission("hybrid", agent, sensor, belief, SEARCH, PARAMS)
+    other, *_ = setup_mission("infotaxis", (70.0, 0.0), namespace="/osl2")
+    assert py_trees.blackboard.Blackboard.keys_filtered_by_regex("^/osl2/")
+    other.stop()
+    assert not py_trees.blackboard.Blackboard.keys_filtered_by_regex("^/osl2/")
+    mission.stop()
+    with pytest.raises(ValueError, match="needs a belief"):
+        Mission("fast_cognitive", agent, sensor, None, SEARCH, PARAMS)
+    with pytest.raises(ValueError, match="unknown strategy 'gradient'"):
+        Mission("gradient", agent, sensor, belief, SEARCH, PARAMS)
+
+
+def test_a_silent_sensor_fails_the_mission_with_its_reason():
+    mission, agent, sensor, _ = setup_mission("hybrid", (70.0, 0.0))
+    reading(mission, agent, sensor, 0.0)
+    agent.step(PARAMS.sensor_timeout_s + 1.0)
+    assert mission.tick() is MissionStatus.FAILED
+    assert "no new conductivity sample" in mission.failure
+    assert agent.commands[-1][0] == "hold"
+    assert mission.tick() is MissionStatus.FAILED
