@@ -1,19 +1,21 @@
-"""A picture of a behaviour tree, drawn with matplotlib (no graphviz binary needed), and its .dot text.
+"""``osl tree``: a strategy's behaviour tree as py_trees' ASCII text, a matplotlib picture (no
+graphviz binary needed) and a .dot file.
 
-The tree is laid out left to right: depth along x, the leaves one per row in tick order (the order
-of py_trees' ASCII rendering), each composite centred on its children.
+The picture is laid out left to right: depth along x, the leaves one per row in tick order (the order
+of the ASCII rendering), each composite centred on its children.
 """
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
-import matplotlib
+import py_trees
+from matplotlib.figure import Figure
+from matplotlib.patches import FancyBboxPatch
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import py_trees  # noqa: E402
-from matplotlib.patches import FancyBboxPatch  # noqa: E402
+from autonomy.strategies import STRATEGIES, create_tree
+from scenarios import catalog
 
 SYMBOLS = {py_trees.composites.Selector: "?", py_trees.composites.Sequence: "→", py_trees.composites.Parallel: "‖"}
 STYLE = {  # face, edge
@@ -61,7 +63,8 @@ def draw_tree(root: py_trees.behaviour.Behaviour, path: str | Path, title: str =
     where = layout(root)
     depth = max(d for d, _ in where.values()) + 1
     rows = max(r for _, r in where.values()) + 1
-    fig, ax = plt.subplots(figsize=(depth * COLUMN_IN, rows * ROW_IN + 0.8))
+    fig = Figure(figsize=(depth * COLUMN_IN, rows * ROW_IN + 0.8))
+    ax = fig.add_subplot()
     ax.set_xlim(-0.05, depth)
     ax.set_ylim(rows - 0.4, -0.6 - (0.6 if title else 0))
     ax.axis("off")
@@ -86,10 +89,29 @@ def draw_tree(root: py_trees.behaviour.Behaviour, path: str | Path, title: str =
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)
-    plt.close(fig)
     return path
 
 
 def dot_text(root: py_trees.behaviour.Behaviour) -> str:
     """The tree in graphviz's dot language (py_trees' own rendering; pydot writes text only)."""
     return py_trees.display.dot_tree(root).to_string()
+
+
+def tree_command(args: argparse.Namespace) -> int:
+    scenario = catalog.load_scenario(args.scenario, args.scenario_dir)
+    tree = create_tree(args.strategy, scenario.search, scenario.strategy)
+    print(py_trees.display.ascii_tree(tree.root))
+    picture = draw_tree(tree.root, Path(args.out or f"tree-{args.strategy}.png"),
+                        title=f"{tree.root.name} ({scenario.id})")
+    dot = picture.with_suffix(".dot")
+    dot.write_text(dot_text(tree.root), encoding="utf-8")
+    print(f"wrote {picture} and {dot}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("tree", help="print a strategy's behaviour tree and draw it (PNG and .dot)")
+    p.add_argument("--strategy", choices=sorted(STRATEGIES), default="hybrid")
+    p.add_argument("--scenario", default="s3", help="scenario whose parameters configure the tree (default s3)")
+    p.add_argument("--out", metavar="PNG", help="picture path (default tree-STRATEGY.png); the .dot goes beside it")
+    p.set_defaults(handler=tree_command)

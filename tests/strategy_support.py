@@ -9,6 +9,7 @@ import py_trees
 from py_trees.common import Access
 
 from autonomy.ports import Sample
+from autonomy.strategies import MissionStatus
 from autonomy.strategies.behaviours import KEYS, NAMESPACE, Helm
 from autonomy.strategies.records import DecisionRecord
 
@@ -136,6 +137,17 @@ class StaticPlume:
         return self.q / (2 * math.pi * d * math.sqrt(self.dy * self.dz)) * math.exp(-self.u * r * r / (4 * self.dy * d))
 
 
+class IntermittentPlume:
+    """The plume seen through patchy turbulence: each reading is 0 with probability ``gap_probability``."""
+
+    def __init__(self, plume: StaticPlume, gap_probability: float, rng) -> None:
+        self.plume, self.p, self.rng = plume, gap_probability, rng
+        self.source_m = plume.source_m
+
+    def concentration(self, x_m: float, y_m: float) -> float:
+        return 0.0 if self.rng.random() < self.p else self.plume.concentration(x_m, y_m)
+
+
 class Outcome:
     """How a scripted episode ended."""
 
@@ -156,8 +168,6 @@ def run_episode(mission, agent: KinematicAgent, sensor: ScriptedSensor, plume: S
                 substeps: int = 5, max_time_s: float = 1800.0, pass_radius_m: float = 2.0) -> Outcome:
     """Sample, tick, move, until the source is passed over (within ``pass_radius_m``), declared, the
     mission fails or ``max_time_s`` of mission time is spent."""
-    from autonomy.strategies import MissionStatus
-
     dt = 1.0 / rate_hz / substeps
     closest = math.inf
     while agent.time_s < max_time_s:

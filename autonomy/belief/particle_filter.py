@@ -13,8 +13,10 @@ Weights live as log-weights. One update adds to each log-weight its log-likeliho
 that of a particle predicting ``C = 0``, so particles that cannot see the reading (upstream of the
 agent, or far crosswind) get exactly 0 and are skipped: a cheap upper bound of C rules out every
 particle whose change would be below ``DELTA_SKIP``. The linear weights ``exp(logw - shift)`` are
-refreshed only where a log-weight changed, and the whole cloud is re-based only when the weights
-drift towards overflow or underflow ("lazy normalisation"). When the effective sample size falls
+refreshed only where a log-weight changed (or, when most particles see the reading, all at once in a
+vectorised pass, to the same numbers), their sums kept for the normalisation and the effective sample
+size, and the cloud is re-based on its largest log-weight only when the weights drift towards overflow
+or underflow ("lazy normalisation"). When the effective sample size falls
 below ``resample_ess_fraction * N`` the cloud is resampled systematically; every duplicate copy of
 a particle is moved by a Gaussian jitter (roughening) of ``roughening`` weighted standard
 deviations per component, never less than ``roughening_floor`` of the prior width, reflected into
@@ -36,18 +38,22 @@ from autonomy.belief.batch_exp import exp_batch
 from autonomy.belief.gaussian_plume import (
     FLUSH,
     K_THICK_C,
+    K_THICK_Q,
     K_THIN_C,
     PlumeKernel,
     as_theta,
     plume_evaluate,
     plume_prepare,
     plume_select,
+    plume_thick_dense,
 )
 from autonomy.config import SearchParams
 
 LIKELIHOODS: tuple[str, ...] = ("gaussian", "censored")
 DELTA_SKIP = 1e-12
 """A particle whose log-weight would change by less than this is not updated."""
+DENSE_FRACTION = 0.7
+"""When more than this fraction of the particles see a reading, they are updated densely."""
 _REBASE_HIGH = 1e100  # the linear weights are re-based on the log-weights when their sum leaves this range
 _REBASE_LOW = 1e-100
 _INV_SQRT_2PI = 0.3989422804014327
@@ -95,6 +101,7 @@ def censored_gain(c: float, par: np.ndarray) -> float:
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _apply_gains(ids: np.ndarray, gains: np.ndarray, count: int, shift: float, logw: np.ndarray, w: np.ndarray,
                  llh: np.ndarray, xs: np.ndarray, bits: np.ndarray) -> None:
+    """Add ``gains[:count]`` to the log-weights of particles ``ids[:count]``; refresh their weights."""
     for t in range(count):
         i = ids[t]
         lw = logw[i] + gains[t]
@@ -104,6 +111,19 @@ def _apply_gains(ids: np.ndarray, gains: np.ndarray, count: int, shift: float, l
     exp_batch(xs, count, bits)
     for t in range(count):
         w[ids[t]] = xs[t]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _apply_gains_dense(gains: np.ndarray, shift: float, logw: np.ndarray, w: np.ndarray, llh: np.ndarray,
+                       xs: np.ndarray, bits: np.ndarray) -> None:
+    """Add ``gains`` (0 where a particle is not updated) to every log-weight; refresh every weight."""
+    n = logw.shape[0]
+    for i in range(n):
+        logw[i] += gains[i]
+        llh[i] += gains[i]
+        xs[i] = logw[i] - shift
+    exp_batch(xs, n, bits)
+    w[:] = xs[:n]
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -126,6 +146,7 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
                       llh: np.ndarray, state: np.ndarray) -> int:
     """Apply one reading ``z`` taken at ``(x, y)`` and refresh the weight sums; returns how many particles
     could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s."""
+    n = logw.shape[0]
     sigma = par[P_SIGMA]
     censored = par[P_CENSORED] > 0.0 and z < par[P_TAU]
     # |gain| <= ub * (lin + quad * ub) for every C <= ub
@@ -136,11 +157,21 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
         lin, quad = z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
     plume_prepare(x, y, cos_d, sin_d, k, geo, bits)
     n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
-    plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
     shift = state[S_SHIFT]
-    for ids, c, count in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
-        _gains(c, count, z, censored, par)
-        _apply_gains(ids, c, count, shift, logw, w, llh, xs, bits)
+    if not censored and n_thin + n_thick > DENSE_FRACTION * n:
+        # most particles see the reading: thick plumes and the weights densely, the same numbers
+        plume_evaluate(n_thin, 0, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
+        c = pack[K_THICK_C]
+        plume_thick_dense(k, geo, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], c, bits)
+        for t in range(n_thin):
+            c[thin_i[t]] = pack[K_THIN_C, t]
+        _gains(c, n, z, False, par)
+        _apply_gains_dense(c, shift, logw, w, llh, xs, bits)
+    else:
+        plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
+        for ids, c, count in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
+            _gains(c, count, z, censored, par)
+            _apply_gains(ids, c, count, shift, logw, w, llh, xs, bits)
     weight_sums(w, state)
     if not _REBASE_LOW <= state[S_SUM_W] <= _REBASE_HIGH:
         rebase(logw, w, state, xs, bits)
@@ -240,6 +271,10 @@ class ParticleBelief:
             raise ValueError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got {likelihood!r}")
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        for name, ok in (("miss_probability", 0 < search.miss_probability <= 1), ("roughening", search.roughening >= 0),
+                         ("roughening_floor", search.roughening_floor > 0), ("n_particles", search.n_particles >= 1)):
+            if not ok:
+                raise ValueError(f"search.{name} out of range: {getattr(search, name)!r}")
         n = search.n_particles
         self._kernels: dict[int, PlumeKernel] = {}
         self._plume = PlumeKernel(n, flow_speed_mps=search.flow_speed_mps, flow_direction_rad=search.flow_direction_rad,
@@ -261,9 +296,8 @@ class ParticleBelief:
         par = np.zeros(N_PARAMS)
         par[P_SIGMA], par[P_TAU], par[P_PMISS] = search.sigma_m_gpm3, search.tau_d_gpm3, search.miss_probability
         par[P_CENSORED] = 1.0 if likelihood == "censored" else 0.0
-        pm = search.miss_probability
-        par[P_LOG_P0] = math.log(pm + (1.0 - pm) * 0.5 * math.erfc(-search.tau_d_gpm3 / (search.sigma_m_gpm3
-                                                                                         * math.sqrt(2.0))))
+        pm, no_plume = search.miss_probability, search.tau_d_gpm3 / (search.sigma_m_gpm3 * math.sqrt(2.0))
+        par[P_LOG_P0] = math.log(pm + (1.0 - pm) * 0.5 * math.erfc(-no_plume))  # p(no detection | C = 0)
         self._par = par
         self._ess_min = search.resample_ess_fraction * n
         self._logw = np.zeros(n)
