@@ -81,7 +81,8 @@ def _expected_entropy(conc: np.ndarray, weights: np.ndarray, found: np.ndarray, 
 def expected_entropy(conc: np.ndarray, weights: np.ndarray, found: np.ndarray, cells: np.ndarray, n_cells: int,
                      edges: np.ndarray, sigma_m_gpm3: float) -> float:
     """Expected entropy (nats) of the source-position marginal after one reading at a candidate whose
-    predicted concentrations per particle are ``conc``; ``found`` marks particles within theta_2."""
+    predicted concentrations per particle are ``conc``; ``found`` marks particles within theta_2.
+    Cost: ``len(edges)`` erf per particle and one log per occupied (outcome, cell) pair."""
     return float(_expected_entropy(np.ascontiguousarray(conc, dtype=np.float64),
                                    np.ascontiguousarray(weights, dtype=np.float64),
                                    np.ascontiguousarray(found, dtype=np.bool_), cells, n_cells,
@@ -107,13 +108,13 @@ class InfotaxisStep(Decide):
 
     def candidates(self, here: moves.Point) -> list[moves.Point]:
         """``infotaxis_directions`` steps of ``infotaxis_step_m``, the first upflow, and the estimated
-        source itself when it is nearer than a step (else a lattice of fixed steps may never come within
-        theta_2 of it)."""
+        source itself when it is nearer than a step but not yet within theta_2 (else a lattice of fixed
+        steps may never come within theta_2 of it)."""
         upflow = moves.upflow_rad(self.search.flow_direction_rad)
         n, step = self.params.infotaxis_directions, self.params.infotaxis_step_m
         points = [moves.leg(here, upflow + 2 * math.pi * j / n, step) for j in range(n)]
         estimate = self.parameters.estimate_m
-        if moves.distance_m(here, estimate) < step:
+        if self.search.theta2_m <= moves.distance_m(here, estimate) < step:
             points.append(estimate)
         return points
 

@@ -117,7 +117,6 @@ class Mission:
         """End the mission from outside (source reached, caps): interrupt the tree and hold."""
         if self.status is MissionStatus.RUNNING:
             self.tree.interrupt()
-            self.helm.end_tick()
             self._finish(MissionStatus.STOPPED)
 
     def _finish(self, status: MissionStatus) -> None:
