@@ -140,3 +140,15 @@ def test_empty_record_counts_and_bad_decisions():
     with pytest.raises(ValueError, match="waypoint"):
         DecisionRecord().add(time_s=0, position_m=(0, 0), behaviour=Behaviour.SURGE, trigger=Trigger.START,
                              waypoints_m=(), concentration_gpm3=0, detected=False)
+
+
+def test_strategy_params_are_validated():
+    from scenarios import catalog
+
+    text = (catalog.BUILTIN_DIR / "s3.toml").read_text() + "\n[strategy]\ncast_legs = 0\nsurge_length_m = 4.0\n"
+    with pytest.raises(catalog.ScenarioError, match=r"strategy.cast_legs: expected >= 1"):
+        catalog.parse_scenario(text)
+    good = catalog.parse_scenario(text.replace("cast_legs = 0", "cast_legs = 2"))
+    assert good.strategy.cast_legs == 2 and good.strategy.surge_length_m == 4.0
+    with pytest.raises(ValueError, match="min_step_m must not exceed max_step_m"):
+        StrategyParams(min_step_m=5.0, max_step_m=2.0)
