@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -64,7 +65,7 @@ def test_typo_key_is_refused_naming_file_and_key(tmp_path):
 
 
 def test_missing_key(tmp_path):
-    msg = _bad(tmp_path, S1_TEXT.replace("release_rate_gps = 18.0\n", ""))
+    msg = _bad(tmp_path, re.sub(r"release_rate_gps = [0-9.]+\n", "", S1_TEXT, count=1))
     assert "source.release_rate_gps: missing key" in msg
 
 
@@ -84,7 +85,7 @@ def test_integer_field_refuses_a_float(tmp_path):
 
 
 def test_out_of_range(tmp_path):
-    msg = _bad(tmp_path, S1_TEXT.replace("release_rate_gps = 18.0", "release_rate_gps = -1.0"))
+    msg = _bad(tmp_path, re.sub(r"release_rate_gps = [0-9.]+", "release_rate_gps = -1.0", S1_TEXT, count=1))
     assert "source.release_rate_gps: expected > 0 g/s" in msg
 
 
