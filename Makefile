@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/osl scenarios show mondego
+	$(BIN)/osl demo
 
 test: $(STAMP)
 	$(BIN)/ruff check .
