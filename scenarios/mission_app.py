@@ -165,11 +165,43 @@ def _free_udp_port() -> int:
 
 
 def demo_main(args: argparse.Namespace) -> int:
-    """Start ``osl sitl`` on a scenario, run ``osl mission`` against it, stop the SITL."""
+    """Start ``osl sitl`` on a scenario, run ``osl mission`` against it, stop the SITL; with
+    ``--missions N``, N such missions (seeds seed..seed+N-1) and the paper's Table 3 over them."""
     out = Path(args.log)
+    codes, measures = [], []
+    for k in range(args.missions):
+        seed = args.seed + k
+        folder = out if args.missions == 1 else out / f"mission-{k + 1}"
+        codes.append(_demo_one(args, seed, folder))
+        path = folder / "mission" / "measures.json"
+        if path.exists():
+            measures.append(json.loads(path.read_text()))
+    if args.missions > 1:
+        table = table3(measures)
+        (out / "table3.md").write_text(table + "\n")
+        print(table)
+    return max(codes)
+
+
+def table3(measures: list[dict]) -> str:
+    """The paper's Table 3 (min, mean, max over missions) as Markdown, with the success rate."""
+    import numpy as np
+
+    done = [m for m in measures if m.get("success") is not None]
+    rate = 100.0 * sum(bool(m["success"]) for m in done) / max(1, len(done))
+    lines = [f"{len(measures)} missions, success {rate:.0f} %", "",
+             "| Metric | Min | Mean | Max |", "|---|---|---|---|"]
+    for key, label in TABLE3:
+        values = np.array([m[key] for m in measures if m.get(key) is not None], dtype=float)
+        cells = [f"{f(values):.2f}" for f in (np.min, np.mean, np.max)] if values.size else ["n/a"] * 3
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _demo_one(args: argparse.Namespace, seed: int, out: Path) -> int:
     port = _free_udp_port()
     cmd = [sys.executable, "-m", "scenarios.cli", *sum((["--scenario-dir", d] for d in args.scenario_dir), []),
-           "sitl", "--scenario", args.scenario, "--speed", str(args.speed), "--seed", str(args.seed),
+           "sitl", "--scenario", args.scenario, "--speed", str(args.speed), "--seed", str(seed),
            "--mavlink", f"udpout://127.0.0.1:{port}", "--gcs", "none", "--sensor-out", "tcp://127.0.0.1:0",
            "--log", str(out / "sitl")]
     console = Console(stderr=True)
@@ -181,7 +213,7 @@ def demo_main(args: argparse.Namespace) -> int:
         sensor_url = ready["sensor"].replace("tcp://", "socket://")
         margs = argparse.Namespace(connect=f"udpin://127.0.0.1:{port}", sensor=sensor_url, strategy=args.strategy,
                                    scenario=args.scenario, scenario_dir=args.scenario_dir, exclusion=None,
-                                   log=str(out / "mission"), seed=args.seed, timeout=30.0, margin=1.0, truth=True,
+                                   log=str(out / "mission"), seed=seed, timeout=30.0, margin=1.0, truth=True,
                                    progress_s=10.0)
         return mission_main(margs)
     finally:
@@ -239,6 +271,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     demo.add_argument("--scenario", default="mondego")
     demo.add_argument("--strategy", choices=STRATEGY_NAMES, default="hybrid")
     demo.add_argument("--speed", type=float, default=1.0, help="SITL speed factor (default 1)")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=int, default=0, help="seed of the first mission (plume, sensor, belief)")
+    demo.add_argument("--missions", type=int, default=1,
+                      help="run this many missions (seeds seed, seed+1, ...) and print Table 3 over them")
     demo.add_argument("--log", default="runs/demo")
     demo.set_defaults(handler=demo_main)

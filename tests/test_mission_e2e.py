@@ -140,3 +140,15 @@ def test_mission_reports_an_absent_autopilot(tmp_path):
                                "--log", str(tmp_path)), capture_output=True, text=True, timeout=60)
     assert done.returncode == 3
     assert f"no autopilot (component 1) heard on 'udpin://127.0.0.1:{port}' within 2 s" in done.stderr
+
+
+def test_table3_summarises_missions():
+    from scenarios.mission_app import table3
+
+    ms = [{"success": True, "travelled_distance_m": 40.0, "distance_ratio": 2.0},
+          {"success": False, "travelled_distance_m": 80.0, "distance_ratio": None}]
+    text = table3(ms)
+    assert "2 missions, success 50 %" in text
+    assert "| Total travel distance (m) | 40.00 | 60.00 | 80.00 |" in text
+    assert "| Distance ratio | 2.00 | 2.00 | 2.00 |" in text
+    assert "| Total decisions (n) | n/a | n/a | n/a |" in text
