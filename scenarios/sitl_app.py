@@ -49,7 +49,7 @@ GUIDANCE_RATE_HZ = 20.0
 
 def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink: list[str] | None = None,
                gcs: str | None = None, sensor_out: str | None = None, log_dir: str | Path | None = None,
-               scenario_fence: bool = True, boot_unix_s: float | None = None) -> SitlServer:
+               scenario_fence: bool = True, boot_unix_s: float | None = None, bind: str | None = None) -> SitlServer:
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f"--speed must be > 0, got {speed}")
     gens = EpisodeSeed(seed, 0, 0).generators()
@@ -69,9 +69,9 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
                            tlog=tlog)
     try:
         for i, url in enumerate(mavlink or []):
-            frontend.add_link(f"api{i}" if i else "api", open_link(url))
+            frontend.add_link(f"api{i}" if i else "api", open_link(url, bind=bind))
         if gcs:
-            frontend.add_link("gcs", open_link(gcs))
+            frontend.add_link("gcs", open_link(gcs, bind=bind))
         sensor = None
         if sensor_out:
             decimals = max(0, -math.floor(math.log10(scenario.sensor.resolution_uScm))) \
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         server = build_sitl(scenario, seed=args.seed, speed=args.speed, mavlink=args.mavlink or [DEFAULT_API],
                             gcs=None if args.gcs == "none" else args.gcs,
                             sensor_out=None if args.sensor_out == "none" else args.sensor_out,
-                            log_dir=args.log, scenario_fence=not args.no_scenario_fence)
+                            log_dir=args.log, scenario_fence=not args.no_scenario_fence, bind=args.bind)
     except (ValueError, OSError) as exc:
         print(f"osl: error: sitl: {exc}", file=sys.stderr)
         return 2
@@ -208,6 +208,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="ground-station link (default udpout://127.0.0.1:14550; 'none' for none)")
     p.add_argument("--sensor-out", default="tcp://127.0.0.1:5760", metavar="tcp://HOST:PORT|pty|none",
                    help="where the EZO-EC probe talks (default tcp://127.0.0.1:5760)")
+    p.add_argument("--bind", metavar="HOST", help="local address of the udpout links' sockets (default "
+                   "127.0.0.1 for loopback peers, else 0.0.0.0; containers: 0.0.0.0)")
     p.add_argument("--log", metavar="DIR", help="write sitl.tlog, truth.csv, events.csv and meta.json here")
     p.add_argument("--duration", type=float, metavar="SIM_S", help="stop after this much sim time")
     p.add_argument("--no-scenario-fence", action="store_true",

@@ -45,23 +45,38 @@ class LinkUrl:
 
 
 class UdpLink:
-    """``udpout``: send to a fixed peer, accept from anyone. ``udpin``: bind, answer the last sender."""
+    """``udpout``: send to a fixed peer, accept from anyone. ``udpin``: bind, answer the last sender.
+
+    A udpout peer given by name (a container's service name) is resolved when the link opens
+    and, while that fails, again once a second. ``bind`` is the local address of a udpout
+    link's own socket (default: 127.0.0.1 for a loopback peer, else all interfaces)."""
 
     datagram = True  # each read is whole frames: the parser restarts at every datagram
+    RESOLVE_RETRY_S = 1.0
 
-    def __init__(self, url: LinkUrl) -> None:
+    def __init__(self, url: LinkUrl, bind: str | None = None) -> None:
         self.url = url
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setblocking(False)
+        self.peer: tuple[str, int] | None = None
+        self._next_resolve_s = 0.0
         if url.scheme == "udpin":
             self._sock.bind((url.host, url.port))
-            self.peer: tuple[str, int] | None = None
         else:
-            self._sock.bind(("127.0.0.1" if url.host in ("127.0.0.1", "localhost") else "0.0.0.0", 0))
-            self.peer = (url.host, url.port)
+            if bind is None:
+                bind = "127.0.0.1" if url.host in ("127.0.0.1", "localhost") else "0.0.0.0"
+            self._sock.bind((bind, 0))
+            self._resolve()
         self.local_address = self._sock.getsockname()[:2]
         self.dropped = 0
         self.reconnected = False  # streams only
+
+    def _resolve(self) -> None:
+        try:
+            host = socket.gethostbyname(self.url.host)
+        except OSError:  # not resolvable (yet): try again later
+            return
+        self.peer = (host, self.url.port)
 
     def fds(self) -> list[int]:
         return [self._sock.fileno()]
@@ -78,7 +93,10 @@ class UdpLink:
         return data
 
     def maintain(self, wall_s: float) -> None:
-        """Nothing to keep up on a datagram socket."""
+        """udpout: retry resolving a peer name that did not resolve."""
+        if self.url.scheme == "udpout" and self.peer is None and wall_s >= self._next_resolve_s:
+            self._next_resolve_s = wall_s + self.RESOLVE_RETRY_S
+            self._resolve()
 
     def send(self, data: bytes) -> None:
         if self.peer is None:
@@ -191,9 +209,10 @@ class TcpLink:
             self._server.close()
 
 
-def open_link(url: str, wall_s: float = 0.0) -> UdpLink | TcpLink:
+def open_link(url: str, wall_s: float = 0.0, bind: str | None = None) -> UdpLink | TcpLink:
+    """A transport for a MAVSDK-style URL; ``bind``: the local address of udpout sockets."""
     parsed = LinkUrl.parse(url)
-    return UdpLink(parsed) if parsed.scheme.startswith("udp") else TcpLink(parsed, wall_s)
+    return UdpLink(parsed, bind) if parsed.scheme.startswith("udp") else TcpLink(parsed, wall_s)
 
 
 class TlogWriter:

@@ -207,3 +207,19 @@ def test_server_keeps_the_requested_pace_with_nobody_connected(tmp_path):
 def test_bad_speed_is_refused():
     with pytest.raises(ValueError, match="--speed must be > 0"):
         build_sitl(MONDEGO, speed=0.0)
+
+
+def test_udpout_to_a_name_resolves_it_and_retries_when_it_does_not_resolve():
+    link = open_link("udpout://localhost:14599", bind="127.0.0.1")
+    try:
+        assert link.peer == ("127.0.0.1", 14599)
+    finally:
+        link.close()
+    link = open_link("udpout://no-such-host.invalid:14599")
+    try:
+        assert link.peer is None
+        link.send(b"lost")  # dropped, no error
+        link.maintain(5.0)
+        assert link.peer is None
+    finally:
+        link.close()
