@@ -69,7 +69,7 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
                            tlog=tlog)
     try:
         for i, url in enumerate(mavlink or []):
-            frontend.add_link(f"api{i}" if i else "api", open_link(url, bind=bind))
+            frontend.add_link(f"api{i}" if i else "api", open_link(url, bind=bind), onboard=True)
         if gcs:
             frontend.add_link("gcs", open_link(gcs, bind=bind))
         sensor = None

@@ -5,8 +5,9 @@ link for QGroundControl or MAVProxy). It is HEARTBEAT-visible as system 1, compo
 autopilot PX4, type SURFACE_BOAT, and speaks the subset of PX4's protocol that MAVSDK 4.x
 and ground stations use (see ``../shared/research/sitl-anchors.md``):
 
-- telemetry streams at PX4-like default rates, per link, changed by
-  ``SET_MESSAGE_INTERVAL``; single messages by ``REQUEST_MESSAGE``;
+- telemetry streams at PX4-like default rates, per link (the API link at PX4's onboard
+  rates: position at 50 Hz), changed by ``SET_MESSAGE_INTERVAL``; single messages by
+  ``REQUEST_MESSAGE``;
 - a ``COMMAND_ACK`` for every ``COMMAND_LONG``/``COMMAND_INT`` addressed to us (UNSUPPORTED
   for what a boat does not do), with a STATUSTEXT giving the reason of a denial;
 - PX4 custom modes in the heartbeat: Hold (AUTO.LOITER, also while repositioning), Mission
@@ -49,7 +50,7 @@ PX4_MAIN_AUTO, PX4_MAIN_OFFBOARD = 4, 6
 PX4_SUB_LOITER, PX4_SUB_MISSION = 3, 4
 FORCE_MAGIC = 21196
 
-# Default stream rates (Hz) on every link; 0 = on request only.
+# Default stream rates (Hz) on a ground-station link; 0 = on request only.
 DEFAULT_RATES_HZ: dict[int, float] = {
     ml.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
     ml.MAVLINK_MSG_ID_SYS_STATUS: 2.0,
@@ -65,6 +66,14 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     ml.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
     ml.MAVLINK_MSG_ID_HOME_POSITION: 0.0,
     ml.MAVLINK_MSG_ID_AUTOPILOT_VERSION: 0.0,
+}
+# On the API (onboard) link, as PX4's onboard mode: position fast enough that a client closing
+# the loop over MAVLink reacts within ~20 ms (its reaction is wall time: x speed in sim time).
+ONBOARD_RATES_HZ: dict[int, float] = {
+    **DEFAULT_RATES_HZ,
+    ml.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 50.0,
+    ml.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0,
+    ml.MAVLINK_MSG_ID_ATTITUDE: 50.0,
 }
 CAPABILITIES = (
     ml.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | ml.MAV_PROTOCOL_CAPABILITY_MISSION_INT
@@ -167,6 +176,7 @@ class Link:
 
     name: str
     transport: UdpLink | TcpLink
+    default_rates_hz: dict[int, float] = field(default_factory=lambda: dict(DEFAULT_RATES_HZ))
     tx: ml.MAVLink = field(init=False)
     rx: ml.MAVLink = field(init=False)
     intervals_s: dict[int, float] = field(default_factory=dict)  # msg id -> period (0: off)
@@ -178,8 +188,12 @@ class Link:
     def __post_init__(self) -> None:
         self.tx = ml.MAVLink(None, srcSystem=SYSTEM_ID, srcComponent=COMPONENT_ID)
         self.reset_parser()
-        for msg_id, hz in DEFAULT_RATES_HZ.items():
-            self.intervals_s[msg_id] = 1.0 / hz if hz > 0 else 0.0
+        for msg_id in self.default_rates_hz:
+            self.intervals_s[msg_id] = self.default_period_s(msg_id)
+
+    def default_period_s(self, msg_id: int) -> float:
+        hz = self.default_rates_hz[msg_id]
+        return 1.0 / hz if hz > 0 else 0.0
 
     def reset_parser(self) -> None:
         self.rx = ml.MAVLink(None, srcSystem=SYSTEM_ID, srcComponent=COMPONENT_ID)
@@ -229,8 +243,9 @@ class Px4Frontend:
 
     # ----------------------------------------------------------------- links
 
-    def add_link(self, name: str, transport: UdpLink | TcpLink) -> Link:
-        link = Link(name, transport)
+    def add_link(self, name: str, transport: UdpLink | TcpLink, onboard: bool = False) -> Link:
+        """A new endpoint; ``onboard`` (the API link) streams at ``ONBOARD_RATES_HZ``."""
+        link = Link(name, transport, dict(ONBOARD_RATES_HZ if onboard else DEFAULT_RATES_HZ))
         now = self.wall()
         for msg_id in link.intervals_s:
             link.next_due[msg_id] = now
@@ -653,8 +668,7 @@ class Px4Frontend:
         if msg_id not in DEFAULT_RATES_HZ:
             return UNSUPPORTED
         if interval_us == 0:
-            hz = DEFAULT_RATES_HZ[msg_id]
-            period = 1.0 / hz if hz > 0 else 0.0
+            period = link.default_period_s(msg_id)
         elif interval_us < 0:
             period = 0.0
         else:

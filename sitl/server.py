@@ -3,8 +3,9 @@
 One thread does everything, in turns:
 
 1. step the world by the physics ticks that the wall clock says are due (``SimClock`` at
-   ``speed`` x wall time; at most ``MAX_BACKLOG_S`` of sim time per turn, so a slow machine
-   runs slower than asked instead of starving the links);
+   ``speed`` x wall time), but no more than fit in ``TURN_BUDGET_S`` of computing (measured
+   as it goes): a machine that cannot keep up runs slower than asked (the backlog is
+   dropped) instead of starving the links;
 2. hand the autopilot's events to the MAVLink front-end (MISSION_ITEM_REACHED, STATUSTEXT...);
 3. emit what the sensor board owes by the new sim time;
 4. the front-end's wall-clock work: telemetry streams, watchdogs, transfer retries;
@@ -31,7 +32,7 @@ from sitl.serial_ports import SensorBoard
 from sitl.world import World
 
 TURN_S = 0.02  # longest wait between physics turns (wall)
-MAX_BACKLOG_S = 0.25  # wall seconds of physics a turn may catch up; more is dropped
+TURN_BUDGET_S = 0.02  # longest stretch of physics per turn (wall), so links are served at least at ~50 Hz
 FLUSH_S = 1.0
 
 
@@ -70,14 +71,19 @@ class SitlServer:
         start_sim = self.world.time_s
         self.clock.start(start_wall)
         next_flush = start_wall + FLUSH_S
-        max_ticks = max(1, int(MAX_BACKLOG_S * self.clock.speed * self.clock.rate_hz))
+        tick_cost_s = 1e-4  # wall seconds per physics tick, learnt as it goes
         self._dispatch_events()
         while not self._stop:
             now = self.wall()
+            max_ticks = max(1, int(TURN_BUDGET_S / tick_cost_s))
             due = self.clock.due_ticks(now, max_ticks=max_ticks)
             if due == max_ticks:
                 self.stats.behind_turns += 1  # the clock dropped backlog: running slower than asked
+            if duration_s is not None:
+                due = min(due, max(0, round((start_sim + duration_s - self.world.time_s) / self.world.tick_s)))
             self.world.advance(due)
+            if due >= 10:
+                tick_cost_s = 0.8 * tick_cost_s + 0.2 * (self.wall() - now) / due
             self._dispatch_events()
             if self.sensor is not None:
                 self.sensor.poll(self.world.time_s)

@@ -146,6 +146,15 @@ def test_default_stream_rates_on_the_wall_clock(bench):
     assert "HOME_POSITION" not in count and "AUTOPILOT_VERSION" not in count
 
 
+def test_the_api_link_streams_position_at_onboard_rates():
+    bench = Bench()
+    fast = bench.fe.add_link("api", MemoryTransport(), onboard=True)
+    assert fast.intervals_s[ml.MAVLINK_MSG_ID_GLOBAL_POSITION_INT] == pytest.approx(0.02)
+    assert bench.link.intervals_s[ml.MAVLINK_MSG_ID_GLOBAL_POSITION_INT] == pytest.approx(0.1)
+    assert bench.command(ml.MAV_CMD_SET_MESSAGE_INTERVAL, ml.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 0)[0] == 0
+    assert bench.link.intervals_s[ml.MAVLINK_MSG_ID_GLOBAL_POSITION_INT] == pytest.approx(0.1)  # its own default
+
+
 def test_telemetry_values_match_the_autopilot(bench):
     bench = Bench(start=(30.0, -12.0, math.pi / 2))  # facing north
     out = bench.run(1.0)
