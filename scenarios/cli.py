@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 from rich.console import Console
 from rich.table import Table
 
-from scenarios import catalog, sitl_app
+from scenarios import catalog, plume_plot, sitl_app
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -62,6 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("scenario", help="name (s3), versioned id (s3-v1) or path to a TOML file")
     show.set_defaults(handler=_scenarios_show)
 
+    plume_plot.add_parser(sub)
     sitl_app.add_parser(sub)
     return parser
 
