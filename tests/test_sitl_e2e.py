@@ -377,3 +377,31 @@ def test_sigint_shuts_down_cleanly(tmp_path):
         assert proc.stop(signal.SIGINT) == 0
     assert proc.done is not None and (tmp_path / "sitl.tlog").stat().st_size > 0
     assert os.path.getsize(tmp_path / "truth.csv") > 0
+
+
+def test_the_autonomy_ports_drive_the_sitl():
+    """The boat's own code (MAVSDK vehicle port, EZO-EC serial port) against the SITL."""
+    from autonomy.ezo_sensor import EzoConductivitySensor
+    from autonomy.mavsdk_vehicle import MavsdkVehicle
+
+    port = free_port()
+    with SitlProcess(["--speed", "8", "--mavlink", f"udpout://127.0.0.1:{port}", "--gcs", "none",
+                      "--sensor-out", "tcp://127.0.0.1:0"]) as proc:
+        vehicle = MavsdkVehicle(f"udpin://127.0.0.1:{port}").connect()
+        url = proc.ready["sensor"].replace("tcp://", "socket://")
+        sensor = EzoConductivitySensor(url, clock=lambda: vehicle.time_s, baseline_uScm=SCENARIO.sensor.baseline_uScm,
+                                       uScm_per_gpm3=SCENARIO.sensor.uScm_per_gpm3).start()
+        try:
+            assert vehicle.position_m() == pytest.approx(START, abs=0.05)
+            assert vehicle.acceptance_radius_m == pytest.approx(NAV_ACC_RAD)
+            vehicle.arm()
+            vehicle.goto(START[0] + 8.0, START[1])
+            assert wait_for(vehicle.goal_reached, 60.0 / 8, poll_s=0.05)
+            assert 12.0 < vehicle.time_s < 40.0  # the mission clock is the autopilot's (sim) time
+            sample = sensor.latest()
+            assert sample is not None and sample.time_s > 10.0 and sensor.stats.errors == 0
+            vehicle.hold()
+            vehicle.disarm()
+        finally:
+            sensor.close()
+            vehicle.close()
