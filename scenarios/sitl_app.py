@@ -45,6 +45,7 @@ from vehicle_model import plume as plume_model
 
 PHYSICS_RATE_HZ = 100.0
 GUIDANCE_RATE_HZ = 20.0
+DEFAULT_API = "udpout://127.0.0.1:14540"
 
 
 def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink: list[str] | None = None,
@@ -129,9 +130,6 @@ def run(args: argparse.Namespace) -> int:
                                          "mavlink_bad_frames": sum(link.bad for link in server.frontend.links),
                                          "mavlink_errors": server.frontend.errors}), flush=True)
     return 0
-
-
-DEFAULT_API = "udpout://127.0.0.1:14540"
 
 
 def free_port(kind: int = socket.SOCK_DGRAM) -> int:

@@ -40,7 +40,7 @@ from pymavlink.dialects.v20 import common as ml
 from sitl.autopilot import Ack, Autopilot, Event, FenceCircle, Mode, Status
 from sitl.geo import LocalFrame, compass_cdeg, enu_yaw_to_ned, ned_to_enu
 from sitl.links import TcpLink, TlogWriter, UdpLink
-from sitl.mission_protocol import MAX_ITEMS, MissionError, RawItem, Upload, to_fence, to_mission
+from sitl.mission_protocol import GLOBAL_FRAMES, MAX_ITEMS, MissionError, RawItem, Upload, to_fence, to_mission
 
 log = logging.getLogger("sitl.mavlink")
 
@@ -102,8 +102,7 @@ LINK_PARAMS: dict[str, float] = {
     "NAV_DLL_ACT": 1.0,  # data-link loss (COM_DL_LOSS_T) action: 0 only warn, anything else holds
     "MIS_TAKEOFF_ALT": 0.0,  # read by MAVSDK's Action plugin; meaningless on the water
 }
-INT_PARAMS = frozenset({"NAV_DLL_ACT", "GF_ACTION", "COM_OBL_RC_ACT", "BAT1_N_CELLS", "MAV_SYS_ID", "MAV_COMP_ID",
-                        "COM_ARM_WO_GPS", "MIS_DIST_1WP"})
+INT_PARAMS = frozenset({"NAV_DLL_ACT", "GF_ACTION"})
 
 
 def px4_custom_mode(mode: Mode) -> int:
@@ -181,7 +180,6 @@ class Link:
     rx: ml.MAVLink = field(init=False)
     intervals_s: dict[int, float] = field(default_factory=dict)  # msg id -> period (0: off)
     next_due: dict[int, float] = field(default_factory=dict)
-    last_heartbeat_wall: float | None = None
     received: int = 0
     bad: int = 0
 
@@ -239,7 +237,6 @@ class Px4Frontend:
         self._statustext_id = 0
         self._warned: set[str] = set()
         self.errors = 0
-        self._last_mode = autopilot.status().mode
 
     # ----------------------------------------------------------------- links
 
@@ -323,12 +320,9 @@ class Px4Frontend:
         now = self.wall()
         for link in self.links:
             link.transport.maintain(now)
-        self._watchdogs(now)
+        self._watchdogs(now, self.ap.status())
         self._mission_transfer_timeouts(now)
         status = self.ap.status()
-        if status.mode != self._last_mode:
-            self._last_mode = status.mode
-            self._send_now(ml.MAVLINK_MSG_ID_HEARTBEAT, status)
         self._mission_progress(status)
         snapshot = None
         for link in self.links:
@@ -348,13 +342,7 @@ class Px4Frontend:
         due = [t for link in self.links for m, t in link.next_due.items() if link.intervals_s[m] > 0]
         return min(due, default=self.wall() + 1.0)
 
-    def _send_now(self, msg_id: int, status: Status | None = None) -> None:
-        msg = self._build(msg_id, self._snapshot(status or self.ap.status()))
-        if msg is not None:
-            self.broadcast(msg)
-
-    def _watchdogs(self, now: float) -> None:
-        status = self.ap.status()
+    def _watchdogs(self, now: float, status: Status) -> None:
         timeout = self._param("COM_OF_LOSS_T")
         if status.mode is Mode.OFFBOARD and not self._offboard_lost and (
                 self._last_setpoint_wall is None or now - self._last_setpoint_wall > timeout):
@@ -392,21 +380,15 @@ class Px4Frontend:
             items = self._stored[0]
             if items:
                 self._reached(items[-1].seq)
-        if kind in ("mode_changed", "armed", "disarmed"):
-            self._send_now(ml.MAVLINK_MSG_ID_HEARTBEAT)
+        if kind in ("mode_changed", "armed", "disarmed"):  # show it at once, not at the next 1 Hz beat
+            self.broadcast(self._build(ml.MAVLINK_MSG_ID_HEARTBEAT, self._snapshot(self.ap.status())))
         if ev.text and kind not in ("mission_item_reached",):
-            self.statustext(ev.text, self._severity(ev.severity))
+            self.statustext(ev.text, SEVERITIES.get(ev.severity, ml.MAV_SEVERITY_INFO))
 
     def _reached(self, seq: int) -> None:
         if seq != self._last_reached_seq:
             self._last_reached_seq = seq
             self.broadcast(ml.MAVLink_mission_item_reached_message(seq))
-
-    @staticmethod
-    def _severity(severity: object) -> int:
-        if isinstance(severity, int) and 0 <= severity <= 7:
-            return severity
-        return SEVERITIES.get(str(severity).lower(), ml.MAV_SEVERITY_INFO)
 
     # ----------------------------------------------------------------- telemetry
 
@@ -533,8 +515,7 @@ class Px4Frontend:
         handler(self, link, msg, source)
 
     def _on_heartbeat(self, link: Link, msg, source) -> None:
-        link.last_heartbeat_wall = self.wall()
-        self._gcs_heartbeat_wall = link.last_heartbeat_wall
+        self._gcs_heartbeat_wall = self.wall()  # any other system's heartbeat: the ground link is up
 
     def _on_ping(self, link: Link, msg, source) -> None:
         if msg.target_system == 0 and msg.target_component == 0:
@@ -602,16 +583,18 @@ class Px4Frontend:
         return self._set_mode(mode_from_px4(int(cmd.p(2)), int(cmd.p(3))))
 
     def _command_position(self, cmd: Command) -> tuple[float, float] | None:
-        """The (x, y) of a command's param5/param6 (degrees, or degrees*1e7 in COMMAND_INT)."""
+        """The (x, y) of a command's param5/param6: degrees (float32) in COMMAND_LONG, degrees * 1e7
+        in a global-frame COMMAND_INT; None when not given (NaN, INT32_MAX or 0, 0)."""
         lat, lon = cmd.p(5), cmd.p(6)
         if cmd.frame is None:
             if not (math.isfinite(lat) and math.isfinite(lon)):
                 return None
             lat, lon = lat * 1e7, lon * 1e7
-        elif lat >= 2**31 - 1 or lon >= 2**31 - 1:
-            return None
-        if cmd.frame is not None and cmd.frame not in (0, 3, 5, 6, 10, 11):
-            raise ValueError(f"frame {cmd.frame} not supported (use a global frame)")
+        else:
+            if cmd.frame not in GLOBAL_FRAMES:
+                raise ValueError(f"frame {cmd.frame} not supported (use a global frame)")
+            if lat >= 2**31 - 1 or lon >= 2**31 - 1:
+                return None
         if lat == 0 and lon == 0:
             return None
         return self.frame.from_e7(int(lat), int(lon))

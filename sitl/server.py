@@ -65,7 +65,7 @@ class SitlServer:
         """Ask the loop to end (safe to call from a signal handler)."""
         self._stop = True
 
-    def run(self, duration_s: float | None = None, on_turn: Callable[[SitlServer], None] | None = None) -> RunStats:
+    def run(self, duration_s: float | None = None) -> RunStats:
         """Serve until ``stop()`` or until ``duration_s`` of sim time have passed."""
         start_wall = self.wall()
         start_sim = self.world.time_s
@@ -92,8 +92,6 @@ class SitlServer:
             self.stats.turns += 1
             if duration_s is not None and self.world.time_s - start_sim >= duration_s:
                 break
-            if on_turn is not None:
-                on_turn(self)
             if now >= next_flush:
                 next_flush = now + FLUSH_S
                 self._flush()
