@@ -146,7 +146,7 @@ class SitlProcess:
     ``done`` the parsed closing line after ``stop()``. Used by tests, benchmarks and the
     ``sitl`` episode mode; everything on 127.0.0.1."""
 
-    def __init__(self, args: list[str], ready_timeout_s: float = 60.0, env: dict | None = None) -> None:
+    def __init__(self, args: list[str], ready_timeout_s: float = 120.0, env: dict | None = None) -> None:
         cmd = [sys.executable, "-m", "scenarios.cli", "sitl", *args]
         self._stderr_file = tempfile.TemporaryFile("w+")  # a pipe could fill up and block the child
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self._stderr_file, text=True,
