@@ -28,6 +28,7 @@ timers do; the vehicle's own clock is the autopilot's sim time, shown in ``time_
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import struct
@@ -892,7 +893,7 @@ class Px4Frontend:
         item = items[msg.seq]
         if msg.mission_type == ml.MAV_MISSION_TYPE_MISSION:
             current = self._mission_state(self.ap.status())[0]
-            item = RawItem(**{**item.__dict__, "current": int(item.seq == current)})
+            item = dataclasses.replace(item, current=int(item.seq == current))
         return item
 
     def _on_mission_request_int(self, link: Link, msg, source) -> None:

@@ -105,10 +105,6 @@ def _to_int(value: float) -> int:
     return max(-(2**31), min(2**31 - 1, int(round(value))))
 
 
-def _finite(value: float) -> bool:
-    return math.isfinite(value)
-
-
 @dataclass(frozen=True)
 class MissionPlan:
     """A converted mission: the waypoints and, for each, the seq of the item it came from."""
@@ -128,19 +124,19 @@ def to_mission(items: list[RawItem], frame: LocalFrame) -> MissionPlan:
                 x, y, hold, radius = 0.0, 0.0, 0.0, None
             else:
                 x, y = item.position(frame)
-                hold = item.param1 if _finite(item.param1) and item.param1 > 0 else 0.0
+                hold = item.param1 if math.isfinite(item.param1) and item.param1 > 0 else 0.0
                 radius = None
-                if cmd == ml.MAV_CMD_NAV_WAYPOINT and _finite(item.param2) and item.param2 > 0:
+                if cmd == ml.MAV_CMD_NAV_WAYPOINT and math.isfinite(item.param2) and item.param2 > 0:
                     radius = float(item.param2)
             waypoints.append(Waypoint(x, y, acceptance_radius_m=radius, speed_mps=speed, hold_s=float(hold)))
             seqs.append(item.seq)
         elif cmd == ml.MAV_CMD_NAV_DELAY:
-            if not waypoints or not (_finite(item.param1) and item.param1 >= 0):
+            if not waypoints or not (math.isfinite(item.param1) and item.param1 >= 0):
                 raise MissionError(ml.MAV_MISSION_INVALID_PARAM1, f"item {item.seq}: NAV_DELAY needs a waypoint "
                                    "before it and a delay >= 0 s in param1")
             waypoints[-1] = replace(waypoints[-1], hold_s=waypoints[-1].hold_s + float(item.param1))
         elif cmd == ml.MAV_CMD_DO_CHANGE_SPEED:
-            if _finite(item.param2) and item.param2 > 0:
+            if math.isfinite(item.param2) and item.param2 > 0:
                 speed = float(item.param2)
             elif item.param2 == -2:
                 speed = None
@@ -157,7 +153,7 @@ def to_fence(items: list[RawItem], frame: LocalFrame) -> list[FenceCircle]:
         if item.command != ml.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION:
             raise MissionError(ml.MAV_MISSION_UNSUPPORTED,
                                f"fence item {item.seq}: only circular exclusion fences (5004) are supported")
-        if not (_finite(item.param1) and item.param1 > 0):
+        if not (math.isfinite(item.param1) and item.param1 > 0):
             raise MissionError(ml.MAV_MISSION_INVALID_PARAM1, f"fence item {item.seq}: radius must be > 0 m")
         x, y = item.position(frame)
         circles.append(FenceCircle(x, y, float(item.param1)))
@@ -168,7 +164,7 @@ def to_fence(items: list[RawItem], frame: LocalFrame) -> list[FenceCircle]:
 class Upload:
     """An upload in progress: the vehicle requests items one by one."""
 
-    link: object
+    link: object  # the sitl.mavlink_px4.Link it arrives on
     partner: tuple[int, int]
     mission_type: int
     count: int
