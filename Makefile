@@ -25,3 +25,4 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info
+	find . \( -name '*.nbi' -o -name '*.nbc' \) -delete  # numba caches (.venv is gone already)

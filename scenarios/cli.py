@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 from rich.console import Console
 from rich.table import Table
 
-from scenarios import catalog, plume_plot, sitl_app
+from scenarios import catalog, plume_plot, sitl_app, tree_picture
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -64,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     plume_plot.add_parser(sub)
     sitl_app.add_parser(sub)
+    tree_picture.add_parser(sub)
     return parser
 
 

@@ -90,6 +90,7 @@ SENSORS = (
 )
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # "v1.15.0", official release
 UID = int.from_bytes(b"OSL-SITL", "big")
+MAX_READS = 64  # datagrams handled per readable socket per loop turn
 MISSION_RETRY_S = 0.5
 MISSION_RETRIES = 5
 STATUSTEXT_LEN = 50
@@ -254,12 +255,17 @@ class Px4Frontend:
         return {fd: link for link in self.links for fd in link.transport.fds()}
 
     def on_readable(self, link: Link, fd: int) -> None:
-        data = link.transport.read(fd)
-        if link.transport.reconnected:
-            link.transport.reconnected = False
-            link.reset_parser()
-        if not data:
-            return
+        """Handle what is waiting on ``fd`` (up to ``MAX_READS`` datagrams or chunks per call)."""
+        for _ in range(MAX_READS):
+            data = link.transport.read(fd)
+            if link.transport.reconnected:
+                link.transport.reconnected = False
+                link.reset_parser()
+            if not data:
+                return
+            self._receive(link, data)
+
+    def _receive(self, link: Link, data: bytes) -> None:
         try:
             messages = link.rx.parse_buffer(data) or []
         except Exception:  # never let a parser failure escape: drop the buffer and go on

@@ -84,7 +84,11 @@ class Gcs:
     def wait(self, mtype: str, timeout_s: float, where=lambda m: True):
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            for m in self.receive(0.02):
+            try:
+                data, self.peer = self.sock.recvfrom(65535)
+            except TimeoutError:
+                continue
+            for m in self.parser.parse_buffer(data) or []:
                 if m.get_type() == mtype and where(m):
                     return m
         return None
@@ -96,9 +100,20 @@ class Gcs:
         assert self.peer is not None, "no datagram from the SITL yet"
         self.sock.sendto(data, self.peer)
 
+    def drain(self) -> None:
+        """Drop what is waiting (answers to earlier traffic)."""
+        self.sock.setblocking(False)
+        try:
+            while True:
+                self.sock.recvfrom(65535)
+        except BlockingIOError:
+            pass
+        finally:
+            self.sock.settimeout(0.05)
+
     def command_latency_s(self, command: int, *params: float) -> tuple[float, int]:
         p = list(params) + [0.0] * (7 - len(params))
-        self.receive(0.0)
+        self.drain()
         t0 = time.monotonic()
         self.send(ml.MAVLink_command_long_message(1, 1, command, 0, *p))
         ack = self.wait("COMMAND_ACK", 2.0, lambda m: m.command == command)
@@ -335,16 +350,19 @@ def fuzz_frames(n: int, rng: np.random.Generator) -> list[bytes]:
 
 
 def test_fuzz_10000_frames_and_it_keeps_answering(sitl, drone):
+    """In batches of 100 on the ground-station link, each followed by a command that must be acked
+    (UNSUPPORTED) within MAVSDK's 0.5 s: the batch was handled and the process still answers."""
     frames = fuzz_frames(10_000, np.random.default_rng(8))
-    api_link = sitl.ready["mavlink"]["api"]["local"]
     raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        for i, frame in enumerate(frames):
-            target = sitl.gcs.peer if i % 2 else tuple(api_link)
-            raw.sendto(frame, target)
-            if i % 200 == 199:
-                time.sleep(0.01)  # let it drain its socket buffers
-                assert sitl.proc.poll() is None
+        for k in range(0, len(frames), 100):
+            for frame in frames[k:k + 100]:
+                raw.sendto(frame, sitl.gcs.peer)
+            latency, result = sitl.gcs.command_latency_s(29000 + k // 100)
+            assert result == ml.MAV_RESULT_UNSUPPORTED and latency < 0.5, (k, latency)
+        for frame in frames[:500]:  # the API link too (its answers go to MAVSDK)
+            raw.sendto(frame, tuple(sitl.ready["mavlink"]["api"]["local"]))
+            time.sleep(0.0005)
     finally:
         raw.close()
     assert sitl.proc.poll() is None
@@ -357,7 +375,7 @@ def test_fuzz_10000_frames_and_it_keeps_answering(sitl, drone):
 def test_sigterm_shuts_down_cleanly_and_closes_the_logs(sitl):
     assert sitl.stop(signal.SIGTERM) == 0
     assert sitl.done is not None and sitl.done["mavlink_errors"] == 0
-    assert sitl.done["mavlink_bad_frames"] > 3000  # the fuzz arrived and was thrown away
+    assert sitl.done["mavlink_bad_frames"] > 5000  # the fuzz arrived and was thrown away
     assert sitl.done["real_time_factor"] == pytest.approx(SPEED, rel=0.1)
     tlog = Path(sitl.log_dir) / "sitl.tlog"
     dump = subprocess.run([sys.executable, str(Path(sys.executable).with_name("mavlogdump.py")), "--types",
