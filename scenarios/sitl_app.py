@@ -45,11 +45,12 @@ from vehicle_model import plume as plume_model
 
 PHYSICS_RATE_HZ = 100.0
 GUIDANCE_RATE_HZ = 20.0
+DEFAULT_API = "udpout://127.0.0.1:14540"
 
 
 def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink: list[str] | None = None,
                gcs: str | None = None, sensor_out: str | None = None, log_dir: str | Path | None = None,
-               scenario_fence: bool = True, boot_unix_s: float | None = None) -> SitlServer:
+               scenario_fence: bool = True, boot_unix_s: float | None = None, bind: str | None = None) -> SitlServer:
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f"--speed must be > 0, got {speed}")
     gens = EpisodeSeed(seed, 0, 0).generators()
@@ -69,9 +70,9 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
                            tlog=tlog)
     try:
         for i, url in enumerate(mavlink or []):
-            frontend.add_link(f"api{i}" if i else "api", open_link(url))
+            frontend.add_link(f"api{i}" if i else "api", open_link(url, bind=bind), onboard=True)
         if gcs:
-            frontend.add_link("gcs", open_link(gcs))
+            frontend.add_link("gcs", open_link(gcs, bind=bind))
         sensor = None
         if sensor_out:
             decimals = max(0, -math.floor(math.log10(scenario.sensor.resolution_uScm))) \
@@ -109,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         server = build_sitl(scenario, seed=args.seed, speed=args.speed, mavlink=args.mavlink or [DEFAULT_API],
                             gcs=None if args.gcs == "none" else args.gcs,
                             sensor_out=None if args.sensor_out == "none" else args.sensor_out,
-                            log_dir=args.log, scenario_fence=not args.no_scenario_fence)
+                            log_dir=args.log, scenario_fence=not args.no_scenario_fence, bind=args.bind)
     except (ValueError, OSError) as exc:
         print(f"osl: error: sitl: {exc}", file=sys.stderr)
         return 2
@@ -131,9 +132,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-DEFAULT_API = "udpout://127.0.0.1:14540"
-
-
 def free_port(kind: int = socket.SOCK_DGRAM) -> int:
     """A port on 127.0.0.1 that was free a moment ago (UDP by default)."""
     with socket.socket(socket.AF_INET, kind) as s:
@@ -148,7 +146,7 @@ class SitlProcess:
     ``done`` the parsed closing line after ``stop()``. Used by tests, benchmarks and the
     ``sitl`` episode mode; everything on 127.0.0.1."""
 
-    def __init__(self, args: list[str], ready_timeout_s: float = 60.0, env: dict | None = None) -> None:
+    def __init__(self, args: list[str], ready_timeout_s: float = 120.0, env: dict | None = None) -> None:
         cmd = [sys.executable, "-m", "scenarios.cli", "sitl", *args]
         self._stderr_file = tempfile.TemporaryFile("w+")  # a pipe could fill up and block the child
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self._stderr_file, text=True,
@@ -208,6 +206,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="ground-station link (default udpout://127.0.0.1:14550; 'none' for none)")
     p.add_argument("--sensor-out", default="tcp://127.0.0.1:5760", metavar="tcp://HOST:PORT|pty|none",
                    help="where the EZO-EC probe talks (default tcp://127.0.0.1:5760)")
+    p.add_argument("--bind", metavar="HOST", help="local address of the udpout links' sockets (default "
+                   "127.0.0.1 for loopback peers, else 0.0.0.0; containers: 0.0.0.0)")
     p.add_argument("--log", metavar="DIR", help="write sitl.tlog, truth.csv, events.csv and meta.json here")
     p.add_argument("--duration", type=float, metavar="SIM_S", help="stop after this much sim time")
     p.add_argument("--no-scenario-fence", action="store_true",

@@ -5,8 +5,9 @@ link for QGroundControl or MAVProxy). It is HEARTBEAT-visible as system 1, compo
 autopilot PX4, type SURFACE_BOAT, and speaks the subset of PX4's protocol that MAVSDK 4.x
 and ground stations use (see ``../shared/research/sitl-anchors.md``):
 
-- telemetry streams at PX4-like default rates, per link, changed by
-  ``SET_MESSAGE_INTERVAL``; single messages by ``REQUEST_MESSAGE``;
+- telemetry streams at PX4-like default rates, per link (the API link at PX4's onboard
+  rates: position at 50 Hz), changed by ``SET_MESSAGE_INTERVAL``; single messages by
+  ``REQUEST_MESSAGE``;
 - a ``COMMAND_ACK`` for every ``COMMAND_LONG``/``COMMAND_INT`` addressed to us (UNSUPPORTED
   for what a boat does not do), with a STATUSTEXT giving the reason of a denial;
 - PX4 custom modes in the heartbeat: Hold (AUTO.LOITER, also while repositioning), Mission
@@ -27,6 +28,7 @@ timers do; the vehicle's own clock is the autopilot's sim time, shown in ``time_
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import struct
@@ -39,7 +41,7 @@ from pymavlink.dialects.v20 import common as ml
 from sitl.autopilot import Ack, Autopilot, Event, FenceCircle, Mode, Status
 from sitl.geo import LocalFrame, compass_cdeg, enu_yaw_to_ned, ned_to_enu
 from sitl.links import TcpLink, TlogWriter, UdpLink
-from sitl.mission_protocol import MAX_ITEMS, MissionError, RawItem, Upload, to_fence, to_mission
+from sitl.mission_protocol import GLOBAL_FRAMES, MAX_ITEMS, MissionError, RawItem, Upload, to_fence, to_mission
 
 log = logging.getLogger("sitl.mavlink")
 
@@ -49,7 +51,7 @@ PX4_MAIN_AUTO, PX4_MAIN_OFFBOARD = 4, 6
 PX4_SUB_LOITER, PX4_SUB_MISSION = 3, 4
 FORCE_MAGIC = 21196
 
-# Default stream rates (Hz) on every link; 0 = on request only.
+# Default stream rates (Hz) on a ground-station link; 0 = on request only.
 DEFAULT_RATES_HZ: dict[int, float] = {
     ml.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
     ml.MAVLINK_MSG_ID_SYS_STATUS: 2.0,
@@ -66,6 +68,14 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     ml.MAVLINK_MSG_ID_HOME_POSITION: 0.0,
     ml.MAVLINK_MSG_ID_AUTOPILOT_VERSION: 0.0,
 }
+# On the API (onboard) link, as PX4's onboard mode: position fast enough that a client closing
+# the loop over MAVLink reacts within ~20 ms (its reaction is wall time: x speed in sim time).
+ONBOARD_RATES_HZ: dict[int, float] = {
+    **DEFAULT_RATES_HZ,
+    ml.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 50.0,
+    ml.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0,
+    ml.MAVLINK_MSG_ID_ATTITUDE: 50.0,
+}
 CAPABILITIES = (
     ml.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | ml.MAV_PROTOCOL_CAPABILITY_MISSION_INT
     | ml.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | ml.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
@@ -80,6 +90,7 @@ SENSORS = (
 )
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # "v1.15.0", official release
 UID = int.from_bytes(b"OSL-SITL", "big")
+MAX_READS = 64  # datagrams handled per readable socket per loop turn
 MISSION_RETRY_S = 0.5
 MISSION_RETRIES = 5
 STATUSTEXT_LEN = 50
@@ -93,8 +104,7 @@ LINK_PARAMS: dict[str, float] = {
     "NAV_DLL_ACT": 1.0,  # data-link loss (COM_DL_LOSS_T) action: 0 only warn, anything else holds
     "MIS_TAKEOFF_ALT": 0.0,  # read by MAVSDK's Action plugin; meaningless on the water
 }
-INT_PARAMS = frozenset({"NAV_DLL_ACT", "GF_ACTION", "COM_OBL_RC_ACT", "BAT1_N_CELLS", "MAV_SYS_ID", "MAV_COMP_ID",
-                        "COM_ARM_WO_GPS", "MIS_DIST_1WP"})
+INT_PARAMS = frozenset({"NAV_DLL_ACT", "GF_ACTION"})
 
 
 def px4_custom_mode(mode: Mode) -> int:
@@ -167,19 +177,23 @@ class Link:
 
     name: str
     transport: UdpLink | TcpLink
+    default_rates_hz: dict[int, float] = field(default_factory=lambda: dict(DEFAULT_RATES_HZ))
     tx: ml.MAVLink = field(init=False)
     rx: ml.MAVLink = field(init=False)
     intervals_s: dict[int, float] = field(default_factory=dict)  # msg id -> period (0: off)
     next_due: dict[int, float] = field(default_factory=dict)
-    last_heartbeat_wall: float | None = None
     received: int = 0
     bad: int = 0
 
     def __post_init__(self) -> None:
         self.tx = ml.MAVLink(None, srcSystem=SYSTEM_ID, srcComponent=COMPONENT_ID)
         self.reset_parser()
-        for msg_id, hz in DEFAULT_RATES_HZ.items():
-            self.intervals_s[msg_id] = 1.0 / hz if hz > 0 else 0.0
+        for msg_id in self.default_rates_hz:
+            self.intervals_s[msg_id] = self.default_period_s(msg_id)
+
+    def default_period_s(self, msg_id: int) -> float:
+        hz = self.default_rates_hz[msg_id]
+        return 1.0 / hz if hz > 0 else 0.0
 
     def reset_parser(self) -> None:
         self.rx = ml.MAVLink(None, srcSystem=SYSTEM_ID, srcComponent=COMPONENT_ID)
@@ -225,12 +239,12 @@ class Px4Frontend:
         self._statustext_id = 0
         self._warned: set[str] = set()
         self.errors = 0
-        self._last_mode = autopilot.status().mode
 
     # ----------------------------------------------------------------- links
 
-    def add_link(self, name: str, transport: UdpLink | TcpLink) -> Link:
-        link = Link(name, transport)
+    def add_link(self, name: str, transport: UdpLink | TcpLink, onboard: bool = False) -> Link:
+        """A new endpoint; ``onboard`` (the API link) streams at ``ONBOARD_RATES_HZ``."""
+        link = Link(name, transport, dict(ONBOARD_RATES_HZ if onboard else DEFAULT_RATES_HZ))
         now = self.wall()
         for msg_id in link.intervals_s:
             link.next_due[msg_id] = now
@@ -241,12 +255,17 @@ class Px4Frontend:
         return {fd: link for link in self.links for fd in link.transport.fds()}
 
     def on_readable(self, link: Link, fd: int) -> None:
-        data = link.transport.read(fd)
-        if link.transport.reconnected:
-            link.transport.reconnected = False
-            link.reset_parser()
-        if not data:
-            return
+        """Handle what is waiting on ``fd`` (up to ``MAX_READS`` datagrams or chunks per call)."""
+        for _ in range(MAX_READS):
+            data = link.transport.read(fd)
+            if link.transport.reconnected:
+                link.transport.reconnected = False
+                link.reset_parser()
+            if not data:
+                return
+            self._receive(link, data)
+
+    def _receive(self, link: Link, data: bytes) -> None:
         try:
             messages = link.rx.parse_buffer(data) or []
         except Exception:  # never let a parser failure escape: drop the buffer and go on
@@ -308,12 +327,9 @@ class Px4Frontend:
         now = self.wall()
         for link in self.links:
             link.transport.maintain(now)
-        self._watchdogs(now)
+        self._watchdogs(now, self.ap.status())
         self._mission_transfer_timeouts(now)
         status = self.ap.status()
-        if status.mode != self._last_mode:
-            self._last_mode = status.mode
-            self._send_now(ml.MAVLINK_MSG_ID_HEARTBEAT, status)
         self._mission_progress(status)
         snapshot = None
         for link in self.links:
@@ -333,13 +349,7 @@ class Px4Frontend:
         due = [t for link in self.links for m, t in link.next_due.items() if link.intervals_s[m] > 0]
         return min(due, default=self.wall() + 1.0)
 
-    def _send_now(self, msg_id: int, status: Status | None = None) -> None:
-        msg = self._build(msg_id, self._snapshot(status or self.ap.status()))
-        if msg is not None:
-            self.broadcast(msg)
-
-    def _watchdogs(self, now: float) -> None:
-        status = self.ap.status()
+    def _watchdogs(self, now: float, status: Status) -> None:
         timeout = self._param("COM_OF_LOSS_T")
         if status.mode is Mode.OFFBOARD and not self._offboard_lost and (
                 self._last_setpoint_wall is None or now - self._last_setpoint_wall > timeout):
@@ -377,21 +387,15 @@ class Px4Frontend:
             items = self._stored[0]
             if items:
                 self._reached(items[-1].seq)
-        if kind in ("mode_changed", "armed", "disarmed"):
-            self._send_now(ml.MAVLINK_MSG_ID_HEARTBEAT)
+        if kind in ("mode_changed", "armed", "disarmed"):  # show it at once, not at the next 1 Hz beat
+            self.broadcast(self._build(ml.MAVLINK_MSG_ID_HEARTBEAT, self._snapshot(self.ap.status())))
         if ev.text and kind not in ("mission_item_reached",):
-            self.statustext(ev.text, self._severity(ev.severity))
+            self.statustext(ev.text, SEVERITIES.get(ev.severity, ml.MAV_SEVERITY_INFO))
 
     def _reached(self, seq: int) -> None:
         if seq != self._last_reached_seq:
             self._last_reached_seq = seq
             self.broadcast(ml.MAVLink_mission_item_reached_message(seq))
-
-    @staticmethod
-    def _severity(severity: object) -> int:
-        if isinstance(severity, int) and 0 <= severity <= 7:
-            return severity
-        return SEVERITIES.get(str(severity).lower(), ml.MAV_SEVERITY_INFO)
 
     # ----------------------------------------------------------------- telemetry
 
@@ -518,8 +522,7 @@ class Px4Frontend:
         handler(self, link, msg, source)
 
     def _on_heartbeat(self, link: Link, msg, source) -> None:
-        link.last_heartbeat_wall = self.wall()
-        self._gcs_heartbeat_wall = link.last_heartbeat_wall
+        self._gcs_heartbeat_wall = self.wall()  # any other system's heartbeat: the ground link is up
 
     def _on_ping(self, link: Link, msg, source) -> None:
         if msg.target_system == 0 and msg.target_component == 0:
@@ -587,16 +590,18 @@ class Px4Frontend:
         return self._set_mode(mode_from_px4(int(cmd.p(2)), int(cmd.p(3))))
 
     def _command_position(self, cmd: Command) -> tuple[float, float] | None:
-        """The (x, y) of a command's param5/param6 (degrees, or degrees*1e7 in COMMAND_INT)."""
+        """The (x, y) of a command's param5/param6: degrees (float32) in COMMAND_LONG, degrees * 1e7
+        in a global-frame COMMAND_INT; None when not given (NaN, INT32_MAX or 0, 0)."""
         lat, lon = cmd.p(5), cmd.p(6)
         if cmd.frame is None:
             if not (math.isfinite(lat) and math.isfinite(lon)):
                 return None
             lat, lon = lat * 1e7, lon * 1e7
-        elif lat >= 2**31 - 1 or lon >= 2**31 - 1:
-            return None
-        if cmd.frame is not None and cmd.frame not in (0, 3, 5, 6, 10, 11):
-            raise ValueError(f"frame {cmd.frame} not supported (use a global frame)")
+        else:
+            if cmd.frame not in GLOBAL_FRAMES:
+                raise ValueError(f"frame {cmd.frame} not supported (use a global frame)")
+            if lat >= 2**31 - 1 or lon >= 2**31 - 1:
+                return None
         if lat == 0 and lon == 0:
             return None
         return self.frame.from_e7(int(lat), int(lon))
@@ -653,8 +658,7 @@ class Px4Frontend:
         if msg_id not in DEFAULT_RATES_HZ:
             return UNSUPPORTED
         if interval_us == 0:
-            hz = DEFAULT_RATES_HZ[msg_id]
-            period = 1.0 / hz if hz > 0 else 0.0
+            period = link.default_period_s(msg_id)
         elif interval_us < 0:
             period = 0.0
         else:
@@ -895,7 +899,7 @@ class Px4Frontend:
         item = items[msg.seq]
         if msg.mission_type == ml.MAV_MISSION_TYPE_MISSION:
             current = self._mission_state(self.ap.status())[0]
-            item = RawItem(**{**item.__dict__, "current": int(item.seq == current)})
+            item = dataclasses.replace(item, current=int(item.seq == current))
         return item
 
     def _on_mission_request_int(self, link: Link, msg, source) -> None:
