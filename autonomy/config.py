@@ -71,7 +71,10 @@ class StrategyParams:
     zigzag_angle_deg: float = field(
         default=60.0, metadata=spec("plume search: leg angle from upflow", "deg", gt=0, max=90)
     )
-    zigzag_leg_m: float = field(default=20.0, metadata=spec("plume search: leg length", "m", gt=0))
+    zigzag_leg_m: float = field(
+        default=20.0, metadata=spec("plume search: shortest leg (the legs span the prior's crossflow width)", "m",
+                                    gt=0)
+    )
     crossflow_angle_deg: float = field(
         default=80.0, metadata=spec("deviation gamma of the crossflow vector from the source direction", "deg",
                                     gt=0, max=180)

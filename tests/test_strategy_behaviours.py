@@ -217,9 +217,9 @@ def test_moving_cancels_its_goal_when_interrupted():
 # --------------------------------------------------------------------------- plume search
 
 
-def test_zigzag_upflow_legs_alternate_about_upflow_and_are_recorded():
+def test_zigzag_upflow_legs_span_the_prior_box_crossflow_and_are_recorded():
     board = mission_board()
-    agent = KinematicAgent(60.0, 0.0)
+    agent = KinematicAgent(60.0, -20.0)  # outside the prior box (y in [-15, 15]), flow towards -x
     node = bh.ZigZagUpflow(SEARCH, PARAMS)
     kw = ready(node, agent)
     board.set("state/concentration_gpm3", 0.3)
@@ -229,12 +229,12 @@ def test_zigzag_upflow_legs_alternate_about_upflow_and_are_recorded():
         goals.append(agent.goal)
         agent.teleport(*agent.goal)
     node.tick_once()
-    half, full, a = PARAMS.zigzag_leg_m / 2, PARAMS.zigzag_leg_m, math.radians(PARAMS.zigzag_angle_deg)
-    expected = [(60 + half * math.cos(a), half * math.sin(a))]
+    t = math.tan(math.radians(PARAMS.zigzag_angle_deg))
+    expected, x = [], 60.0 + 35.0 / t  # first leg: from y = -20 across to the far edge y = +15
+    expected.append((x, 15.0))
     for k in range(1, 4):
-        x, y = expected[-1]
-        s = -1 if k % 2 else 1
-        expected.append((x + full * math.cos(a), y + s * full * math.sin(a)))
+        x += 30.0 / t
+        expected.append((x, -15.0 if k % 2 else 15.0))
     assert goals == [pytest.approx(g) for g in expected]
     record = kw["record"]
     assert [d.behaviour for d in record] == [Behaviour.PLUME_SEARCH] * 5
@@ -245,6 +245,22 @@ def test_zigzag_upflow_legs_alternate_about_upflow_and_are_recorded():
     assert agent.commands[-1][0] == "hold"
 
 
+def test_zigzag_turns_downflow_at_the_upflow_end_of_the_prior_box_and_back():
+    t = math.tan(math.radians(PARAMS.zigzag_angle_deg))
+    goal, _, along = bh.zigzag_leg((190.0, -15.0), 1, SEARCH, PARAMS)
+    assert along == -1 and goal == pytest.approx((190.0 - 30.0 / t, 15.0))
+    goal, _, along = bh.zigzag_leg((55.0, 15.0), -1, SEARCH, PARAMS)
+    assert along == 1 and goal == pytest.approx((55.0 + 30.0 / t, -15.0))
+    goal, _, along = bh.zigzag_leg((100.0, 15.0), -1, SEARCH, PARAMS)
+    assert along == -1 and goal == pytest.approx((100.0 - 30.0 / t, -15.0))
+
+
+def test_zigzag_leg_is_never_shorter_than_zigzag_leg_m():
+    narrow = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-2.0, 2.0))
+    goal, _, _ = bh.zigzag_leg((60.0, 0.0), 1, narrow, PARAMS)
+    assert math.dist(goal, (60.0, 0.0)) == pytest.approx(PARAMS.zigzag_leg_m)
+
+
 def test_zigzag_leg_is_abandoned_when_its_time_budget_is_spent():
     mission_board()
     agent = KinematicAgent(0.0, 0.0)
@@ -252,7 +268,7 @@ def test_zigzag_leg_is_abandoned_when_its_time_budget_is_spent():
     kw = ready(node, agent)
     node.tick_once()
     budget = bh.time_budget_s((0.0, 0.0), (agent.goal,), SEARCH, PARAMS)
-    assert budget == pytest.approx(3 * 10.0 / 0.5 + 10.0)
+    assert budget == pytest.approx(3 * math.dist((0.0, 0.0), agent.goal) / 0.5 + 10.0)
     agent.t = budget + 0.1
     node.tick_once()
     assert kw["record"][-1].trigger is Trigger.TIMEOUT

@@ -36,7 +36,7 @@ def craft(belief, centre, std, seed=0):
                                           np.full(n, 200.0), np.full(n, 0.05), np.full(n, 0.05)]))
 
 
-def setup_mission(strategy, start, centre=(100.0, 0.0), std=(3.0, 1.0), namespace="/osl"):
+def setup_mission(strategy, start, centre=(100.0, 0.0), std=(6.0, 3.0), namespace="/osl"):  # U_t > theta_1
     agent, sensor = KinematicAgent(*start), ScriptedSensor()
     belief = ParticleBelief(SEARCH, rng=np.random.default_rng(7), **GEOMETRY)
     craft(belief, centre, std)
@@ -102,6 +102,23 @@ def test_memory_recovery_goes_back_to_the_strongest_contact_when_near_a_diffuse_
     assert (d.behaviour, d.trigger) == (Behaviour.RECOVERY, Trigger.ARRIVAL)
     assert d.belief.uncertainty_m > SEARCH.theta1_m
     assert d.goal_m == pytest.approx((80.0, 0.0), abs=0.3)
+    mission.stop()
+
+
+@pytest.mark.parametrize("strategy", ["hybrid", "fast_cognitive"])
+def test_a_converged_belief_brings_the_agent_to_the_estimate(strategy):
+    mission, agent, sensor, belief = setup_mission(strategy, (60.0, 8.0), std=(1.0, 0.5))
+    reading(mission, agent, sensor, 20.0)
+    d = mission.record[-1]
+    assert d.belief.uncertainty_m < SEARCH.theta1_m
+    assert d.behaviour is Behaviour.SOURCE_DIRECTED and d.detail["length_m"] == PARAMS.max_step_m
+    estimate = d.belief.mean[:2]
+    assert heading(d) == pytest.approx(math.atan2(estimate[1] - d.position_m[1], estimate[0] - d.position_m[0]))
+    agent.teleport(*agent.goal)
+    reading(mission, agent, sensor, 0.0, move_s=0.0)  # no contact: the approach goes on to the estimate
+    last = mission.record[-1]
+    assert last.trigger is Trigger.ARRIVAL and last.behaviour is Behaviour.SOURCE_DIRECTED
+    assert last.detail["length_m"] < PARAMS.max_step_m and last.goal_m == pytest.approx(last.belief.mean[:2])
     mission.stop()
 
 

@@ -293,9 +293,12 @@ def time_budget_s(start: Point, waypoints: tuple[Point, ...], search: SearchPara
 
 
 class ZigZagUpflow(OslBehaviour):
-    """Initial plume search: legs at +-``zigzag_angle_deg`` from upflow, ``zigzag_leg_m`` long (the
-    first half as long, so that the zig-zag is centred on the start), alternating, until the plume is
-    found. Each leg is a recorded decision; the leg is cancelled when the behaviour is interrupted."""
+    """Initial plume search: legs at +-``zigzag_angle_deg`` from upflow across the whole crossflow width
+    of the prior's search box, each ending on the box's crossflow edge farther from the agent (so the
+    first leg crosses the box even from a start outside it), until the plume is found. A leg that
+    would pass the box's upflow end turns the zig-zag downflow (and back again at the downflow end),
+    so the search stays over the prior. Each leg is a recorded decision; the leg is cancelled when
+    the behaviour is interrupted."""
 
     READS = ("state/concentration_gpm3", "state/detected")
     PORTS = ("helm", "record", "cpu_clock")
@@ -303,39 +306,63 @@ class ZigZagUpflow(OslBehaviour):
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str = NAMESPACE) -> None:
         super().__init__("Zig-Zag Upflow", namespace=namespace)
         self.search, self.params = search, params
-        self.sign = 1
+        self.along = 1  # +1 zig-zagging upflow, -1 downflow
         self.deadline_s = math.inf
         self.record: DecisionRecord
 
     def initialise(self) -> None:
-        self.sign = 1
-        self._start_leg(Trigger.START, self.params.zigzag_leg_m / 2)
+        self.along = 1
+        self._start_leg(Trigger.START)
 
-    def _start_leg(self, trigger: Trigger, length_m: float) -> None:
+    def _start_leg(self, trigger: Trigger) -> None:
         t0 = self.cpu_clock()
         here = self.helm.position_m()
-        upflow = moves.upflow_rad(self.search.flow_direction_rad)
-        heading = upflow + self.sign * math.radians(self.params.zigzag_angle_deg)
-        goal = moves.leg(here, heading, length_m)
+        goal, heading, self.along = zigzag_leg(here, self.along, self.search, self.params)
         now = self.helm.time_s
         self.deadline_s = now + time_budget_s(here, (goal,), self.search, self.params)
         self.helm.goto(goal)
+        length = moves.distance_m(here, goal)
         self.record.add(time_s=now, position_m=here, behaviour=Behaviour.PLUME_SEARCH, trigger=trigger,
                         waypoints_m=(goal,), concentration_gpm3=self.bb.get("state/concentration_gpm3"),
                         detected=self.bb.get("state/detected"), compute_s=self.cpu_clock() - t0,
-                        detail={"sign": self.sign, "heading_rad": heading, "length_m": length_m})
-        self.feedback_message = f"leg {'left' if self.sign > 0 else 'right'} to ({goal[0]:.1f}, {goal[1]:.1f})"
+                        detail={"along": self.along, "heading_rad": heading, "length_m": length})
+        self.feedback_message = f"leg to ({goal[0]:.1f}, {goal[1]:.1f})"
 
     def update(self) -> Status:
         reached = self.helm.goal_reached()
         if reached or self.helm.time_s > self.deadline_s:
-            self.sign = -self.sign
-            self._start_leg(Trigger.ARRIVAL if reached else Trigger.TIMEOUT, self.params.zigzag_leg_m)
+            self._start_leg(Trigger.ARRIVAL if reached else Trigger.TIMEOUT)
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:
             self.helm.cancel()
+
+
+def zigzag_leg(here: Point, along: int, search: SearchParams, params: StrategyParams) -> tuple[Point, float, int]:
+    """The next plume-search leg from ``here``: ``(goal, heading, along)``. The leg runs at
+    ``zigzag_angle_deg`` from upflow (``along`` = +1) or downflow (-1) to the crossflow edge of the
+    prior box farther from the agent; ``along`` flips when that leg would leave the box along the flow.
+    A leg shorter than ``zigzag_leg_m`` (a box narrower than that) is stretched to it."""
+    up = moves.upflow_rad(search.flow_direction_rad)
+    ux, uy = math.cos(up), math.sin(up)  # upflow axis
+    cx, cy = -uy, ux  # crossflow axis, to the left of upflow
+    corners = [(x, y) for x in search.prior_x_m for y in search.prior_y_m]
+    ups = [x * ux + y * uy for x, y in corners]
+    crosses = [x * cx + y * cy for x, y in corners]
+    here_up, here_cross = here[0] * ux + here[1] * uy, here[0] * cx + here[1] * cy
+    low, high = min(crosses), max(crosses)
+    target = high if high - here_cross >= here_cross - low else low
+    side = 1 if target >= here_cross else -1
+    a = math.radians(params.zigzag_angle_deg)
+    length = max(abs(target - here_cross) / math.sin(a), params.zigzag_leg_m)
+    advance = length * math.cos(a)
+    if along > 0 and here_up + advance > max(ups):
+        along = -1
+    elif along < 0 and here_up - advance < min(ups):
+        along = 1
+    heading = (up if along > 0 else up + math.pi) + along * side * a
+    return moves.leg(here, heading, length), heading, along
 
 
 class Moving(OslBehaviour):
@@ -573,6 +600,42 @@ class DeclarationEllipse(Decide):
         return Move(waypoints, {"r_along_m": r_along, "r_across_m": r_across, "uncertainty_m": p.uncertainty_m})
 
 
+class BeliefConverged(Condition):
+    """U_t < theta_1 while the agent is theta_2 or farther from the estimated source."""
+
+    READS = ("state/parameters",)
+
+    def __init__(self, search: SearchParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Belief Converged Away From The Estimate?", namespace=namespace)
+        self.search = search
+
+    def check(self) -> bool:
+        p: BeliefParameters = self.bb.get("state/parameters")
+        far = moves.distance_m(self.helm.position_m(), p.estimate_m) >= self.search.theta2_m
+        return far and p.uncertainty_m < self.search.theta1_m
+
+
+class ApproachEstimate(Decide):
+    """Source Declaration's approach: once the belief has converged (U_t < theta_1), go straight to the
+    estimated source (legs of at most ``max_step_m``, each re-aimed at the newest estimate) so that the
+    declaration conditions can be met. A crossflow move at gamma from the source direction, as long as
+    the distance to the estimate, leaves the agent farther from it each time (by a factor
+    sqrt(2 - 2 cos gamma), 1.29 at 80 degrees), so without this a converged belief with no contact never
+    brings the agent within theta_2. Labelled source-directed."""
+
+    behaviour = Behaviour.SOURCE_DIRECTED
+
+    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Approach Estimate", search, params, namespace=namespace)
+
+    def decide(self) -> Move:
+        p, here = self.parameters, self.helm.position_m()
+        angle = moves.source_angle_rad(here, p.estimate_m, self.search.flow_direction_rad)
+        length = min(moves.distance_m(here, p.estimate_m), self.params.max_step_m)
+        return Move((moves.leg(here, angle, length),), {"length_m": length, "angle_rad": angle,
+                                                        "uncertainty_m": p.uncertainty_m})
+
+
 class RecoveryConditions(Condition):
     """The agent within theta_2 of the estimate while U_t > theta_1 (a sign of belief divergence), and
     a remembered detection not yet revisited lies farther than theta_2 away."""
@@ -624,16 +687,21 @@ class ReturnToContact(Decide):
                                             "contact_time_s": contact.time_s})
 
 
-def declaration_branch(search: SearchParams, params: StrategyParams, namespace: str) -> py_trees.behaviour.Behaviour:
+def declaration_branch(search: SearchParams, params: StrategyParams, namespace: str, *,
+                       approach: bool = False) -> py_trees.behaviour.Behaviour:
     """? Source Declaration: declare once the ellipse is flown; start the ellipse when U_t < theta_1 near
-    the estimate."""
-    return py_trees.composites.Selector("Source Declaration", memory=False, children=[
+    the estimate; with ``approach``, go to the estimate when U_t < theta_1 away from it."""
+    children = [
         py_trees.composites.Sequence("Declare", memory=False, children=[
             EllipseFlown(namespace=namespace), DeclareSource(namespace=namespace)]),
         py_trees.composites.Sequence("Refine", memory=False, children=[
             DeclarationConditions(search, namespace=namespace),
             DeclarationEllipse(search, params, namespace=namespace)]),
-    ])
+    ]
+    if approach:
+        children.append(py_trees.composites.Sequence("Approach", memory=False, children=[
+            BeliefConverged(search, namespace=namespace), ApproachEstimate(search, params, namespace=namespace)]))
+    return py_trees.composites.Selector("Source Declaration", memory=False, children=children)
 
 
 def recovery_branch(search: SearchParams, params: StrategyParams, namespace: str) -> py_trees.behaviour.Behaviour:

@@ -58,7 +58,7 @@ def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py
     deliberative = py_trees.composites.Sequence("Deliberative", memory=False, children=[
         DeriveParameters(namespace=namespace),
         py_trees.composites.Selector("Behaviour Selection", memory=False, children=[
-            declaration_branch(search, params, namespace), recovery_branch(search, params, namespace),
+            declaration_branch(search, params, namespace, approach=True), recovery_branch(search, params, namespace),
             FastCognitiveVector(search, params, namespace=namespace)]),
     ])
     return py_trees.composites.Selector("Fast-Cognitive", memory=False, children=[

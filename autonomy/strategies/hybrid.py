@@ -81,7 +81,8 @@ def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py
     deliberative = py_trees.composites.Sequence("Deliberative", memory=False, children=[
         DeriveParameters(namespace=namespace),
         py_trees.composites.Selector("Behaviour Selection", memory=False, children=[
-            declaration_branch(search, params, namespace), recovery_branch(search, params, namespace), switch]),
+            declaration_branch(search, params, namespace, approach=True), recovery_branch(search, params, namespace),
+            switch]),
     ])
     return py_trees.composites.Selector("Hybrid Fast-Cognitive", memory=False, children=[
         plume_search_branch(search, params, namespace),

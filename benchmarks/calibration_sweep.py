@@ -1,0 +1,55 @@
+"""Mini campaign for calibrating the cognitive strategies: kinematic episodes of the catalog scenarios.
+
+    python benchmarks/calibration_sweep.py RUNS SCENARIOS STRATEGIES [OUT.json]
+    e.g. python benchmarks/calibration_sweep.py 8 s1,s2,s3 hybrid,fast_cognitive /tmp/base.json
+
+Prints, per (scenario, strategy), the success rate, mean travelled distance, search time, distance
+ratio and the outcomes; runs on two worker processes (EpisodeSeed(0, scenario index, run)).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from scenarios.catalog import load_scenario
+from scenarios.episode import simulate
+from scenarios.seeding import EpisodeSeed
+
+KEYS = ("success", "outcome", "travelled_distance_m", "search_time_s", "distance_ratio", "localisation_error_m")
+
+
+def one(job: tuple[str, int, str, int]) -> dict:
+    name, index, strategy, run = job
+    m = simulate(load_scenario(name), strategy, EpisodeSeed(0, index, run), "kinematic").measures
+    return {"scenario": name, "strategy": strategy, "run": run, **{k: m[k] for k in KEYS}}
+
+
+def main() -> None:
+    runs, scenarios, strategies = int(sys.argv[1]), sys.argv[2].split(","), sys.argv[3].split(",")
+    jobs = [(s, i, st, r) for i, s in enumerate(scenarios) for st in strategies for r in range(runs)]
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(2) as pool:
+        rows = list(pool.map(one, jobs))
+    for s in scenarios:
+        for st in strategies:
+            cell = [r for r in rows if r["scenario"] == s and r["strategy"] == st]
+            ratio = [r["distance_ratio"] for r in cell if r["distance_ratio"] is not None
+                     and math.isfinite(r["distance_ratio"])]
+            print(f"{s} {st:15} success {np.mean([r['success'] for r in cell]):.2f} "
+                  f"dist {np.mean([r['travelled_distance_m'] for r in cell]):6.0f} "
+                  f"time {np.mean([r['search_time_s'] for r in cell]):6.0f} "
+                  f"ratio {np.mean(ratio) if ratio else math.nan:5.2f} outcomes {[r['outcome'] for r in cell]}")
+    print(f"wall {time.perf_counter() - t0:.0f} s")
+    if len(sys.argv) > 4:
+        with open(sys.argv[4], "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
