@@ -4,7 +4,8 @@
     e.g. python benchmarks/calibration_sweep.py 8 s1,s2,s3 hybrid,fast_cognitive /tmp/base.json
 
 Prints, per (scenario, strategy), the success rate, mean travelled distance, search time, distance
-ratio and the outcomes; runs on two worker processes (EpisodeSeed(0, scenario index, run)).
+ratio and the outcomes; runs on two worker processes (EpisodeSeed(0, k, run), k the scenario's place in
+s1, s2, s3, mondego, whichever are listed).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from scenarios.catalog import load_scenario
 from scenarios.episode import simulate
 from scenarios.seeding import EpisodeSeed
 
+ORDER = ("s1", "s2", "s3", "mondego")
 KEYS = ("success", "outcome", "travelled_distance_m", "search_time_s", "distance_ratio", "localisation_error_m")
 
 
@@ -32,7 +34,7 @@ def one(job: tuple[str, int, str, int]) -> dict:
 
 def main() -> None:
     runs, scenarios, strategies = int(sys.argv[1]), sys.argv[2].split(","), sys.argv[3].split(",")
-    jobs = [(s, i, st, r) for i, s in enumerate(scenarios) for st in strategies for r in range(runs)]
+    jobs = [(s, ORDER.index(s), st, r) for s in scenarios for st in strategies for r in range(runs)]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(2) as pool:
         rows = list(pool.map(one, jobs))

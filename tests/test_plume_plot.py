@@ -30,9 +30,11 @@ def test_maps_and_axis_profile():
     assert ((maps.detect_fraction >= 0) & (maps.detect_fraction <= 1)).all()
     dist, mean, frac = plume_plot.axis_profile(maps)
     assert dist[0] == 0.0 and dist[-1] == 140.0  # from the source downstream to the west edge
-    near, start = np.searchsorted(dist, 20.0), np.searchsorted(dist, 80.0)
-    assert mean[near] > s1.search.tau_d_gpm3 > mean[start]
-    assert frac[near] > 0.9 and frac[start] < 0.25  # 30 one-second samples only
+    near, far = np.searchsorted(dist, 20.0), np.searchsorted(dist, 80.0)
+    assert mean[near] > s1.search.tau_d_gpm3 and mean[near] > 2 * mean[far]  # the axis dilutes downstream
+    assert frac[near] > 0.9
+    i, j = np.searchsorted(maps.x_m, s1.start.x_m), np.searchsorted(maps.y_m, s1.start.y_m)
+    assert maps.detect_fraction[j, i] < 0.25  # the start, off the axis (30 one-second samples only)
     snapshot_only = plume_plot.simulate(s1, seed=1, seconds=30.0, average=False, resolution_m=1.0)
     np.testing.assert_array_equal(snapshot_only.snapshot, maps.snapshot)  # same seed, same plume
     assert snapshot_only.mean is None

@@ -81,8 +81,8 @@ def test_hybrid_switches_with_contact_in_a_patchy_plume_and_is_reproducible():
     assert counts.source_directed >= 1 and counts.crossflow >= 1 and counts.switches >= 2
     assert counts.switches + counts.continuations == counts.decisions - 1
     for d in a.record:
-        if d.behaviour is Behaviour.SOURCE_DIRECTED:
-            assert d.detected
+        if d.behaviour is Behaviour.SOURCE_DIRECTED and d.belief.uncertainty_m >= SEARCH.theta1_m:
+            assert d.detected  # once U_t < theta_1 the agent approaches the estimate with or without contact
         elif d.behaviour is Behaviour.CROSSFLOW:
             assert not d.detected
     assert any(d.trigger is Trigger.DETECTION for d in a.record)
