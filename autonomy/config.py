@@ -9,6 +9,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+LIKELIHOODS: tuple[str, ...] = ("gaussian", "censored", "intermittent")
+"""The belief's measurement models (``autonomy.belief.particle_filter``); "gaussian" is the paper's."""
+
 
 def spec(doc: str, unit: str = "", **bounds: float) -> dict:
     """Field metadata: a description, a unit and optional ``min``/``max``/``gt`` bounds."""
@@ -44,8 +47,13 @@ class SearchParams:
     )
     agent_speed_mps: float = field(default=0.5, metadata=spec("speed between goals", "m/s", gt=0))
     miss_probability: float = field(
-        default=0.1, metadata=spec("censored likelihood: chance P_m that the plume is there but unseen", "",
+        default=0.1, metadata=spec("censored and intermittent likelihoods: chance P_m that the plume is there but "
+                                   "no filament is at the probe", "",
                                    gt=0, max=1)
+    )
+    likelihood: str = field(
+        default="gaussian", metadata=spec("measurement model of the belief: " + ", ".join(LIKELIHOODS)
+                                          + " (gaussian: the paper's)")
     )
     roughening: float = field(
         default=0.1, metadata=spec("resampling jitter per weighted standard deviation of each theta component", "",
@@ -60,6 +68,10 @@ class SearchParams:
             _check_range(name, getattr(self, name))
         if self.prior_q_gps[0] <= 0 or self.prior_dy_m2ps[0] <= 0 or self.prior_dz_m2ps[0] <= 0:
             raise ValueError("prior_q_gps, prior_dy_m2ps and prior_dz_m2ps must be positive")
+        if self.likelihood not in LIKELIHOODS:
+            raise ValueError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got {self.likelihood!r}")
+        if self.likelihood == "intermittent" and not self.miss_probability < 1:
+            raise ValueError("the intermittent likelihood needs miss_probability < 1")
 
 
 @dataclass(frozen=True)

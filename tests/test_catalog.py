@@ -133,3 +133,14 @@ def test_env_var_folder(tmp_path, monkeypatch):
     (tmp_path / "lake.toml").write_text(S1_TEXT.replace('name = "s1"', 'name = "lake"'))
     monkeypatch.setenv(catalog.SCENARIO_PATH_ENV, str(tmp_path))
     assert catalog.load_scenario("lake").id == "lake-v1"
+
+
+def test_unknown_likelihood_is_refused(tmp_path):
+    text = re.sub(r"(\[search\][^\n]*\n)", r'\1likelihood = "poisson"\n', S1_TEXT, count=1)
+    msg = _bad(tmp_path, text)
+    assert "likelihood must be one of gaussian, censored, intermittent, got 'poisson'" in msg
+
+
+def test_the_paper_scenarios_keep_the_gaussian_likelihood():
+    for name in ("s1", "s2", "s3"):
+        assert catalog.load_scenario(name).search.likelihood == "gaussian"

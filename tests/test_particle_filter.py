@@ -43,10 +43,13 @@ def reference_log_likelihood(b: ParticleBelief, x: float, y: float, z: float) ->
     if b.likelihood == "censored" and z < s.tau_d_gpm3:
         cdf = 0.5 * np.array([math.erfc((ci - s.tau_d_gpm3) / (s.sigma_m_gpm3 * math.sqrt(2))) for ci in c])
         return np.log(s.miss_probability + (1 - s.miss_probability) * cdf)
+    if b.likelihood == "intermittent":  # the mixture, term by term
+        pm, var = s.miss_probability, s.sigma_m_gpm3**2
+        return np.logaddexp(math.log(pm) - z**2 / (2 * var), math.log(1 - pm) - (z - c / (1 - pm)) ** 2 / (2 * var))
     return -((z - c) ** 2) / (2 * s.sigma_m_gpm3**2)
 
 
-@pytest.mark.parametrize("likelihood", ["gaussian", "censored"])
+@pytest.mark.parametrize("likelihood", ["gaussian", "censored", "intermittent"])
 def test_update_kernel_matches_numpy_reference(likelihood):
     b = ParticleBelief(NEVER_RESAMPLE, rng=np.random.default_rng(4), likelihood=likelihood, **GEO)
     truth = np.array([120.0, 1.0, 200.0, 0.05, 0.03])
@@ -239,3 +242,23 @@ def test_non_finite_agent_position_is_an_error():
     b = ParticleBelief(SEARCH, rng=np.random.default_rng(0), **GEO)
     with pytest.raises(ValueError, match="position"):
         b.update(math.nan, 0.0, 1.0)
+
+
+def test_intermittent_likelihood_bounds_the_cost_of_a_missed_filament():
+    """A zero inside a strong modelled plume costs at most -log P_m, where the Gaussian would cost
+    -C^2 / (2 sigma_m^2); a detection favours the particle whose filament concentration C / (1 - P_m)
+    matches it over the one whose mean C does (which the Gaussian would favour)."""
+    search = replace(NEVER_RESAMPLE, likelihood="intermittent", miss_probability=0.8, sigma_m_gpm3=2.0,
+                     n_particles=3)
+    b = ParticleBelief(search, rng=np.random.default_rng(0), **GEO)
+    x, y = 100.0, 0.0
+    theta = np.array([[110.0, 0.0, q, 0.05, 0.05] for q in (4.0, 20.0, 1000.0)])
+    c = b.predict(x, y, theta)
+    assert c[2] > 100 * search.sigma_m_gpm3 and c[1] == pytest.approx(c[0] / 0.2)
+    b.set_particles(theta)
+    b.update(x, y, 0.0)
+    np.testing.assert_allclose(b.log_likelihoods[2], math.log(0.8), rtol=1e-9)
+    assert math.log(0.8) <= b.log_likelihoods[1] < b.log_likelihoods[0] < 0.0
+    b.set_particles(theta)
+    b.update(x, y, c[1])  # particle 0's filament, particle 1's mean
+    assert b.log_likelihoods[0] > 1.0 > 0.0 > b.log_likelihoods[1] >= math.log(0.8)

@@ -7,7 +7,11 @@ common to all particles:
 - ``"gaussian"`` (the paper's): ``p(z | theta) ~ exp(-(z - C(theta))^2 / (2 sigma_m^2))``;
 - ``"censored"``: a reading below ``tau_d`` counts only as "no detection",
   ``p = P_m + (1 - P_m) Phi((tau_d - C) / sigma_m)`` (the plume may be there but unseen with
-  probability ``P_m``); readings at or above ``tau_d`` use the Gaussian.
+  probability ``P_m``); readings at or above ``tau_d`` use the Gaussian;
+- ``"intermittent"``: a filament plume, seen at the probe only a fraction ``1 - P_m`` of the time
+  (with the same mean): ``p = P_m N(z; 0, sigma_m) + (1 - P_m) N(z; C / (1 - P_m), sigma_m)``. A
+  reading of ~0 inside a modelled plume costs at most ``-log P_m``, and a detection is explained by
+  a filament of ``C / (1 - P_m)``, not by ``C`` itself.
 
 Weights live as log-weights. One update adds to each log-weight its log-likelihood relative to
 that of a particle predicting ``C = 0``, so particles that cannot see the reading (upstream of the
@@ -47,9 +51,8 @@ from autonomy.belief.gaussian_plume import (
     plume_select,
     plume_thick_dense,
 )
-from autonomy.config import SearchParams
+from autonomy.config import LIKELIHOODS, SearchParams
 
-LIKELIHOODS: tuple[str, ...] = ("gaussian", "censored")
 DELTA_SKIP = 1e-12
 """A particle whose log-weight would change by less than this is not updated."""
 DENSE_FRACTION = 0.7
@@ -59,7 +62,7 @@ _REBASE_LOW = 1e-100
 _INV_SQRT_2PI = 0.3989422804014327
 
 # Layout of the parameter vector handed to the kernel.
-P_SIGMA, P_TAU, P_PMISS, P_CENSORED, P_LOG_P0 = range(5)
+P_SIGMA, P_TAU, P_PMISS, P_MODE, P_LOG_P0 = range(5)
 N_PARAMS = 5
 # Layout of the state vector.
 S_SHIFT, S_SUM_W, S_SUM_W2 = range(3)
@@ -98,6 +101,19 @@ def censored_gain(c: float, par: np.ndarray) -> float:
     return math.log(p) - par[P_LOG_P0]
 
 
+@njit(cache=True, error_model="numpy")
+def intermittent_gain(c: float, z: float, par: np.ndarray) -> float:
+    """log p(z | C = c) - log p(z | C = 0) of the intermittent likelihood (exact for any size of the
+    Gaussian exponent: the larger mixture term is factored out)."""
+    pm = par[P_PMISS]
+    sigma = par[P_SIGMA]
+    m = c / (1.0 - pm)  # the concentration in a filament
+    x = m * (2.0 * z - m) / (2.0 * sigma * sigma)
+    if x > 0.0:
+        return x + math.log((1.0 - pm) + pm * math.exp(-x))
+    return math.log(pm + (1.0 - pm) * math.exp(x))
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _apply_gains(ids: np.ndarray, gains: np.ndarray, count: int, shift: float, logw: np.ndarray, w: np.ndarray,
                  llh: np.ndarray, xs: np.ndarray, bits: np.ndarray) -> None:
@@ -127,11 +143,15 @@ def _apply_gains_dense(gains: np.ndarray, shift: float, logw: np.ndarray, w: np.
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _gains(c: np.ndarray, count: int, z: float, censored: bool, par: np.ndarray) -> None:
-    """Replace the concentrations ``c[:count]`` by their log-likelihood gains."""
-    if censored:
+def _gains(c: np.ndarray, count: int, z: float, mode: int, par: np.ndarray) -> None:
+    """Replace the concentrations ``c[:count]`` by their log-likelihood gains: ``mode`` 0 Gaussian,
+    1 censored (a reading below tau_d), 2 intermittent."""
+    if mode == 1:
         for t in range(count):
             c[t] = censored_gain(c[t] if c[t] > FLUSH else 0.0, par)
+    elif mode == 2:
+        for t in range(count):
+            c[t] = intermittent_gain(c[t] if c[t] > FLUSH else 0.0, z, par)
     else:
         half_inv_var = 1.0 / (2.0 * par[P_SIGMA] * par[P_SIGMA])
         for t in range(count):
@@ -148,11 +168,16 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
     could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s."""
     n = logw.shape[0]
     sigma = par[P_SIGMA]
-    censored = par[P_CENSORED] > 0.0 and z < par[P_TAU]
+    mode = int(par[P_MODE])
+    if mode == 1 and z >= par[P_TAU]:
+        mode = 0  # the censored likelihood's detections are Gaussian
+    censored = mode == 1
     # |gain| <= ub * (lin + quad * ub) for every C <= ub
+    pm = par[P_PMISS]
     if censored:
-        pm = par[P_PMISS]
         lin, quad = (1.0 - pm) * _INV_SQRT_2PI / (sigma * pm), 0.0
+    elif mode == 2:  # |gain| <= |x| with the filament concentration C / (1 - P_m)
+        lin, quad = z / ((1.0 - pm) * sigma * sigma), 1.0 / (2.0 * (1.0 - pm) * (1.0 - pm) * sigma * sigma)
     else:
         lin, quad = z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
     plume_prepare(x, y, cos_d, sin_d, k, geo, bits)
@@ -165,12 +190,12 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
         plume_thick_dense(k, geo, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], c, bits)
         for t in range(n_thin):
             c[thin_i[t]] = pack[K_THIN_C, t]
-        _gains(c, n, z, False, par)
+        _gains(c, n, z, mode, par)
         _apply_gains_dense(c, shift, logw, w, llh, xs, bits)
     else:
         plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
         for ids, c, count in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
-            _gains(c, count, z, censored, par)
+            _gains(c, count, z, mode, par)
             _apply_gains(ids, c, count, shift, logw, w, llh, xs, bits)
     weight_sums(w, state)
     if not _REBASE_LOW <= state[S_SUM_W] <= _REBASE_HIGH:
@@ -266,7 +291,8 @@ class ParticleBelief:
     """
 
     def __init__(self, search: SearchParams, *, water_depth_m: float, sensor_depth_m: float, source_depth_m: float,
-                 rng: np.random.Generator, likelihood: str = "gaussian") -> None:
+                 rng: np.random.Generator, likelihood: str | None = None) -> None:
+        likelihood = search.likelihood if likelihood is None else likelihood
         if likelihood not in LIKELIHOODS:
             raise ValueError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got {likelihood!r}")
         if not isinstance(rng, np.random.Generator):
@@ -295,7 +321,9 @@ class ParticleBelief:
         self._plume.set_particles(self._theta)
         par = np.zeros(N_PARAMS)
         par[P_SIGMA], par[P_TAU], par[P_PMISS] = search.sigma_m_gpm3, search.tau_d_gpm3, search.miss_probability
-        par[P_CENSORED] = 1.0 if likelihood == "censored" else 0.0
+        par[P_MODE] = float(LIKELIHOODS.index(likelihood))
+        if likelihood == "intermittent" and not search.miss_probability < 1:
+            raise ValueError("search.miss_probability must be below 1 for the intermittent likelihood")
         pm, no_plume = search.miss_probability, search.tau_d_gpm3 / (search.sigma_m_gpm3 * math.sqrt(2.0))
         par[P_LOG_P0] = math.log(pm + (1.0 - pm) * 0.5 * math.erfc(-no_plume))  # p(no detection | C = 0)
         self._par = par
