@@ -11,7 +11,8 @@ common to all particles:
 - ``"intermittent"``: a filament plume, seen at the probe only a fraction ``1 - P_m`` of the time
   (with the same mean): ``p = P_m N(z; 0, sigma_m) + (1 - P_m) N(z; C / (1 - P_m), sigma_m)``. A
   reading of ~0 inside a modelled plume costs at most ``-log P_m``, and a detection is explained by
-  a filament of ``C / (1 - P_m)``, not by ``C`` itself.
+  a filament of ``C / (1 - P_m)``, not by ``C`` itself. Measured (kinematic, hybrid and
+  fast_cognitive): on mondego no better than the Gaussian at the same sigma_m; on s3 much worse.
 
 Weights live as log-weights. One update adds to each log-weight its log-likelihood relative to
 that of a particle predicting ``C = 0``, so particles that cannot see the reading (upstream of the
