@@ -8,7 +8,6 @@ boat. Everything recorded so far is returned, whatever ended the mission.
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from collections.abc import Callable
@@ -17,10 +16,10 @@ from typing import Any
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.exclusion import ExclusionZone
-from autonomy.mission_log import MissionLog, final_estimate, measures
+from autonomy.mission_log import MissionLog, end_of_search, final_estimate, judge, measures
 from autonomy.ports import ConductivitySensor
 from autonomy.routing import RoutedVehicle
-from autonomy.strategies.mission import Mission, MissionStatus
+from autonomy.strategies.mission import Mission
 
 
 @dataclass
@@ -70,18 +69,8 @@ def run_mission(vehicle: Any, sensor: ConductivitySensor, strategy: str, search:
             log.observe(vehicle.time_s - start_s, x, y, sensor.latest())
             if on_tick is not None:
                 on_tick(log, mission)
-            if status is MissionStatus.DECLARED:
-                outcome = "declared"
-            elif status is MissionStatus.FAILED:
-                outcome = "tree_failed"
-            elif routed.reached_zone:
-                outcome = "reached_exclusion"
-            elif source_xy is not None and zone is None and math.dist((x, y), source_xy) <= pass_radius_m:
-                outcome = "passed_over"
-            elif log.time_s >= time_cap_s:
-                outcome = "time_cap"
-            elif log.travelled_m >= distance_cap_m:
-                outcome = "distance_cap"
+            outcome = end_of_search(status, routed, log, source_xy=source_xy, pass_radius_m=pass_radius_m,
+                                    time_cap_s=time_cap_s, distance_cap_m=distance_cap_m)
     except KeyboardInterrupt:
         outcome = "interrupted"
     finally:
@@ -95,12 +84,7 @@ def run_mission(vehicle: Any, sensor: ConductivitySensor, strategy: str, search:
         else:
             log_error = None
     estimate, uncertainty = final_estimate(outcome, mission, belief, here)
-    if outcome in ("passed_over", "reached_exclusion"):
-        success = True
-    elif source_xy is None:
-        success = None  # a declaration cannot be judged without the true source
-    else:
-        success = outcome == "declared" and math.dist(estimate, source_xy) <= success_radius_m
+    success = judge(outcome, estimate, source_xy, success_radius_m)
     result = measures(log, mission, outcome=outcome, success=success, estimate_xy=estimate,
                       uncertainty_m=uncertainty, source_xy=source_xy)
     if log_error:

@@ -133,3 +133,36 @@ def final_estimate(outcome: str, mission: Any, belief: Any, here: tuple[float, f
     if outcome in ("passed_over", "reached_exclusion") or mean is None:
         return (float(here[0]), float(here[1])), uncertainty
     return (float(mean[0]), float(mean[1])), uncertainty
+
+
+def end_of_search(status: Any, routed: Any, log: MissionLog, *, source_xy: tuple[float, float] | None,
+                  pass_radius_m: float, time_cap_s: float, distance_cap_m: float) -> str:
+    """Why the search ends after this tick ('' while it goes on): the tree declared or gave up, the
+    boat reached the exclusion circle with a goal inside it, it passed over the (known) source, or a
+    cap was hit."""
+    from autonomy.strategies.mission import MissionStatus
+
+    if status is MissionStatus.DECLARED:
+        return "declared"
+    if status is MissionStatus.FAILED:
+        return "tree_failed"
+    if routed.reached_zone:
+        return "reached_exclusion"
+    here = log.position_m
+    if source_xy is not None and here is not None and math.dist(here, source_xy) <= pass_radius_m:
+        return "passed_over"
+    if log.time_s >= time_cap_s:
+        return "time_cap"
+    if log.travelled_m >= distance_cap_m:
+        return "distance_cap"
+    return ""
+
+
+def judge(outcome: str, estimate_xy: tuple[float, float], source_xy: tuple[float, float] | None,
+          success_radius_m: float) -> bool | None:
+    """Success as the paper counts it; None when a declaration cannot be judged (source unknown)."""
+    if outcome in ("passed_over", "reached_exclusion"):
+        return True
+    if source_xy is None:
+        return None
+    return outcome == "declared" and math.dist(estimate_xy, source_xy) <= success_radius_m

@@ -23,7 +23,6 @@ uncertainty at the end; the decision counts of the paper's Table 3.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -31,10 +30,10 @@ from typing import Any
 import numpy as np
 
 from autonomy.exclusion import ExclusionZone
-from autonomy.mission_log import MissionLog, final_estimate, measures
+from autonomy.mission_log import MissionLog, end_of_search, final_estimate, judge, measures
 from autonomy.ports import Sample
 from autonomy.routing import RoutedVehicle
-from autonomy.strategies.mission import NEEDS_BELIEF, Mission, MissionStatus
+from autonomy.strategies.mission import NEEDS_BELIEF, Mission
 from autonomy.strategies.records import Behaviour
 from scenarios.catalog import Scenario
 from scenarios.seeding import EpisodeSeed
@@ -182,24 +181,12 @@ def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "
         status = mission.tick()
         x, y = vehicle.position_m()
         log.observe(world.time_s, x, y, sample)
-        if status is MissionStatus.DECLARED:
-            outcome = "declared"
-        elif status is MissionStatus.FAILED:
-            outcome = "tree_failed"
-        elif vehicle.reached_zone:
-            outcome = "reached_exclusion"
-        elif math.dist((x, y), source) <= scenario.source.radius_m:
-            outcome = "passed_over"
-        elif world.time_s >= scenario.caps.time_s:
-            outcome = "time_cap"
-        elif log.travelled_m >= scenario.caps.distance_m:
-            outcome = "distance_cap"
+        outcome = end_of_search(status, vehicle, log, source_xy=source, pass_radius_m=scenario.source.radius_m,
+                                time_cap_s=scenario.caps.time_s, distance_cap_m=scenario.caps.distance_m)
     here = vehicle.goal if outcome == "reached_exclusion" else (x, y)  # the goal inside the circle
     mission.stop()
     estimate, uncertainty = final_estimate(outcome, mission, belief, here)
-    error = math.dist(estimate, source)
-    success = outcome in ("passed_over", "reached_exclusion") or (
-        outcome == "declared" and error <= scenario.success_radius_m)
+    success = judge(outcome, estimate, source, scenario.success_radius_m)
     result = measures(log, mission, outcome=outcome, success=success, estimate_xy=estimate,
                       uncertainty_m=uncertainty, source_xy=source)
     result["start_xy"] = [scenario.start.x_m, scenario.start.y_m]

@@ -101,3 +101,23 @@ def test_report_table_matches_the_records(tmp_path):
     assert str(t2["hybrid"]["Traveled Distance (m)"]) in text
     assert (tmp_path / "statistics.png").stat().st_size > 10_000
     assert (tmp_path / "trajectories.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_real_episodes_are_the_same_on_the_pool_and_on_dask(tmp_path):
+    """The real episode function: a 3-run campaign gives the same records (but for processor times)
+    through the process pool and through a Dask LocalCluster."""
+    from dask.distributed import Client, LocalCluster
+
+    spec = CampaignSpec(scenarios=("mondego",), strategies=("silkworm", "hybrid"), runs=3, campaign_seed=5)
+    timing = ("revision", "computation_time_s", "search_time_s", "compute_per_decision_ms")
+
+    def untimed(records):
+        return sorted(json.dumps({k: v for k, v in r.items() if k not in timing}, sort_keys=True) for r in records)
+
+    pool = run_campaign(spec, tmp_path / "pool", workers=2, progress=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        dask = run_campaign(spec, tmp_path / "dask", dask_client=client, progress=False)
+    assert len(pool) == len(dask) == 6
+    assert untimed(pool) == untimed(dask)
