@@ -270,7 +270,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     demo = sub.add_parser("demo", help="the default SITL mission: osl sitl + osl mission on mondego, no set-up")
     demo.add_argument("--scenario", default="mondego")
     demo.add_argument("--strategy", choices=STRATEGY_NAMES, default="hybrid")
-    demo.add_argument("--speed", type=float, default=1.0, help="SITL speed factor (default 1)")
+    demo.add_argument("--speed", type=float, default=10.0,
+                      help="SITL speed factor (default 10: the highest at which a MAVSDK mission stays faithful)")
     demo.add_argument("--seed", type=int, default=0, help="seed of the first mission (plume, sensor, belief)")
     demo.add_argument("--missions", type=int, default=1,
                       help="run this many missions (seeds seed, seed+1, ...) and print Table 3 over them")
