@@ -35,7 +35,7 @@ TABLE3 = (("first_detection_distance_m", "Dist. to source, first detection (m)")
           ("source_directed_decisions", "Source directed decisions (n)"))
 
 
-def _exclusion(text: str | None, scenario: catalog.Scenario, vehicle) -> tuple[tuple[float, float, float] | None]:
+def _exclusion(text: str | None, scenario: catalog.Scenario, vehicle) -> tuple[float, float, float] | None:
     """(x, y, radius) in the local frame: from ``lat,lon,radius`` or from the scenario's source."""
     if text:
         try:
@@ -50,7 +50,7 @@ def _exclusion(text: str | None, scenario: catalog.Scenario, vehicle) -> tuple[t
     return None
 
 
-def mission_main(args: argparse.Namespace, *, on_ready=None) -> int:
+def mission_main(args: argparse.Namespace) -> int:
     from autonomy.exclusion import ExclusionZone
     from autonomy.ezo_sensor import EzoConductivitySensor
     from autonomy.field_mission import run_mission
@@ -105,8 +105,6 @@ def mission_main(args: argparse.Namespace, *, on_ready=None) -> int:
                 console.print(f"t {log.time_s:6.1f} s  at ({x:6.1f}, {y:6.1f}) m  {log.travelled_m:6.1f} m travelled  "
                               f"{len(log.detections)} detections  {len(mission.record)} decisions")
 
-        if on_ready is not None:
-            on_ready()
         result = run_mission(vehicle, sensor, args.strategy, scenario.search, scenario.strategy, belief, zone=zone,
                              time_cap_s=scenario.caps.time_s, distance_cap_m=scenario.caps.distance_m,
                              source_xy=source_xy, success_radius_m=scenario.success_radius_m,
