@@ -11,7 +11,7 @@ geometry (water 3 m deep, sensor and assumed source at 0.5 m, flow 1 m/s towards
   particle is evaluated at every reading.
 
 Each stream is run ``--repeats`` times from the same seed; the best mean and the spread of the means
-are printed (the machine is shared: timings are noisy). Run: ``python benchmarks/belief.py``.
+are printed (the machine is shared: timings are noisy). Run: ``python -m benchmarks.belief``.
 """
 
 from __future__ import annotations

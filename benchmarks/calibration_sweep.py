@@ -1,7 +1,7 @@
 """Mini campaign for calibrating the cognitive strategies: kinematic episodes of the catalog scenarios.
 
-    python benchmarks/calibration_sweep.py RUNS SCENARIOS STRATEGIES [OUT.json]
-    e.g. python benchmarks/calibration_sweep.py 8 s1,s2,s3 hybrid,fast_cognitive /tmp/base.json
+    python -m benchmarks.calibration_sweep RUNS SCENARIOS STRATEGIES [OUT.json]
+    e.g. python -m benchmarks.calibration_sweep 8 s1,s2,s3 hybrid,fast_cognitive /tmp/base.json
 
 Prints, per (scenario, strategy), the success rate, mean travelled distance, search time, distance
 ratio and the outcomes; runs on two worker processes (EpisodeSeed(0, k, run), k the scenario's place in

@@ -1,6 +1,6 @@
 """Episodes per minute per core, for each mode, scenario and strategy (one process, warm caches).
 
-    python benchmarks/campaign.py [--runs 4] [--strategies hybrid,fast_cognitive] [--modes kinematic,dynamic]
+    python -m benchmarks.campaign [--runs 4] [--strategies hybrid,fast_cognitive] [--modes kinematic,dynamic]
 
 Prints one row per (mode, scenario, strategy) and, for kinematic mode, the projected wall time of
 the paper's design (200 runs x S1-S3 x the strategies given) on this machine's cores.

@@ -9,7 +9,7 @@
    filaments. pompy scales its random walk by dt, ours by sqrt(dt): at dt = 0.01 s its sigma_c = 2
    is our 0.2, and its boundary gain (Farrell's update) G = 3 is our 0.3.
 
-Run: PYTHONPATH=. python benchmarks/plume.py [--repeats N]
+Run: python -m benchmarks.plume [--repeats N]
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@
       but the client's reaction between legs is wall-clock latency, so in sim time it grows
       with the speed, and with it the chain's total.
 
-Run: PYTHONPATH=. python benchmarks/sitl.py   (about 4 minutes; figures vary with machine load)
+Run: python -m benchmarks.sitl   (about 4 minutes; figures vary with machine load)
 """
 
 # ruff: noqa: E402

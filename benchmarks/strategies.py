@@ -5,7 +5,7 @@ steady Gaussian plume (Q = 200 g/s, the agent 80 m downflow and 10 m aside, 0.5 
 Prints per world and strategy: episodes that reached or declared the source, mean search time and
 travelled distance, decisions after the plume search, processor time per decision (median, 95th
 percentile, max) and per tick (belief update included), and the wall time of the batch.
-Run: PYTHONPATH=. python benchmarks/strategies.py [episodes]
+Run: python -m benchmarks.strategies [episodes]
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Target (issue 4): >= 2000x at 100 Hz physics for hull + thrusters + autopilot. The autopilot flies
 a 200 m mission in a 1.5 m/s river; a front-end steps one guidance period (0.05 s) per call, a
 campaign larger chunks. Each figure is the best of several repeats, with the spread.
-Run: PYTHONPATH=. python benchmarks/vehicle.py
+Run: python -m benchmarks.vehicle
 """
 
 from __future__ import annotations
