@@ -19,29 +19,23 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
 from autonomy.belief import ParticleBelief, concentration, concentration_reference, summary
 from autonomy.config import SearchParams
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from test_particle_filter import zigzag  # noqa: E402  the tests' transect, one definition
+
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 GEO = dict(water_depth_m=3.0, sensor_depth_m=0.5, source_depth_m=0.5)
 FLOW = dict(flow_speed_mps=1.0, flow_direction_rad=math.pi)
 PAPER_S_PER_MISSION, PAPER_DECISIONS = 3.42, 16  # Orange Pi 3, field trials (paper, section 5.2)
-
-
-def zigzag(x0: float = 60.0, x1: float = 160.0, half_width_m: float = 8.0) -> np.ndarray:
-    step, ang, pts, x, y, side = 0.25, math.radians(60.0), [], x0, 0.0, 1
-    while x < x1:
-        x += step * math.cos(ang)
-        y += side * step * math.sin(ang)
-        if abs(y) > half_width_m:
-            side = -side
-        pts.append((x, y))
-    return np.array(pts)
 
 
 def readings(path: np.ndarray, q_gps: float) -> np.ndarray:
