@@ -91,6 +91,10 @@ class StrategyParams:
         default=80.0, metadata=spec("deviation gamma of the crossflow vector from the source direction", "deg",
                                     gt=0, max=180)
     )
+    contact_hold_s: float = field(
+        default=10.0, metadata=spec("contact with the plume lasts this long after the newest detection: a shorter "
+                                   "gap between detections is not a loss of contact", "s", min=0)
+    )
     source_step_sigmas: float = field(
         default=3.0, metadata=spec("source-directed step l_e in estimated plume widths sigma_y", "", gt=0)
     )

@@ -4,7 +4,8 @@
     e.g. python -m benchmarks.calibration_sweep 8 s1,s2,s3 hybrid,fast_cognitive /tmp/base.json
 
 Prints, per (scenario, strategy), the success rate, mean travelled distance, search time, distance
-ratio and the outcomes; runs on two worker processes (EpisodeSeed(0, k, run), k the scenario's place in
+ratio, decisions, switches and the outcomes; runs on two worker processes (OSL_WORKERS to change;
+OSL_STRATEGY="contact_hold_s=2" overrides strategy parameters) (EpisodeSeed(0, k, run), k the scenario's place in
 s1, s2, s3, mondego, whichever are listed).
 """
 
@@ -12,9 +13,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 
 import numpy as np
 
@@ -23,12 +26,21 @@ from scenarios.episode import simulate
 from scenarios.seeding import EpisodeSeed
 
 ORDER = ("s1", "s2", "s3", "mondego")
-KEYS = ("success", "outcome", "travelled_distance_m", "search_time_s", "distance_ratio", "localisation_error_m")
+KEYS = ("success", "outcome", "travelled_distance_m", "search_time_s", "distance_ratio", "localisation_error_m",
+        "decisions", "behaviour_switches")
+
+
+def overrides() -> dict[str, float]:
+    """Strategy parameters to change, from OSL_STRATEGY="name=value,name=value"."""
+    pairs = [p.split("=") for p in os.environ.get("OSL_STRATEGY", "").split(",") if p]
+    return {k.strip(): float(v) for k, v in pairs}
 
 
 def one(job: tuple[str, int, str, int]) -> dict:
     name, index, strategy, run = job
-    m = simulate(load_scenario(name), strategy, EpisodeSeed(0, index, run), "kinematic").measures
+    scenario = load_scenario(name)
+    scenario = replace(scenario, strategy=replace(scenario.strategy, **overrides()))
+    m = simulate(scenario, strategy, EpisodeSeed(0, index, run), "kinematic").measures
     return {"scenario": name, "strategy": strategy, "run": run, **{k: m[k] for k in KEYS}}
 
 
@@ -36,7 +48,7 @@ def main() -> None:
     runs, scenarios, strategies = int(sys.argv[1]), sys.argv[2].split(","), sys.argv[3].split(",")
     jobs = [(s, ORDER.index(s), st, r) for s in scenarios for st in strategies for r in range(runs)]
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(2) as pool:
+    with ProcessPoolExecutor(int(os.environ.get("OSL_WORKERS", "2"))) as pool:
         rows = list(pool.map(one, jobs))
     for s in scenarios:
         for st in strategies:
@@ -46,7 +58,10 @@ def main() -> None:
             print(f"{s} {st:15} success {np.mean([r['success'] for r in cell]):.2f} "
                   f"dist {np.mean([r['travelled_distance_m'] for r in cell]):6.0f} "
                   f"time {np.mean([r['search_time_s'] for r in cell]):6.0f} "
-                  f"ratio {np.mean(ratio) if ratio else math.nan:5.2f} outcomes {[r['outcome'] for r in cell]}")
+                  f"ratio {np.mean(ratio) if ratio else math.nan:5.2f} "
+                  f"decisions {np.mean([r['decisions'] for r in cell]):5.0f} "
+                  f"switches {np.mean([r['behaviour_switches'] for r in cell]):5.0f} "
+                  f"outcomes {[r['outcome'] for r in cell]}")
     print(f"wall {time.perf_counter() - t0:.0f} s")
     if len(sys.argv) > 4:
         with open(sys.argv[4], "w") as f:

@@ -126,6 +126,29 @@ def test_evaluating_odour_state_thresholds_counts_onsets_and_remembers_detection
     assert [c.concentration_gpm3 for c in memory] == [1.0, 3.0, 2.0, 2.0]
     assert memory[0].position_m == (1.0, 0.0) and memory[0].time_s == 1.0
     assert board.get("state/concentration_gpm3") == 2.0
+    assert board.get("state/contact") == board.get("state/detected")  # no hold: contact is c_t >= tau_d
+
+
+def test_contact_is_held_for_contact_hold_s_after_the_newest_detection():
+    board = mission_board()
+    agent, sensor = KinematicAgent(), ScriptedSensor()
+    sense, evaluate = bh.Sensing(PARAMS), bh.EvaluatingOdourState(SEARCH, contact_hold_s=2.0)
+    evaluate.setup(**ready(sense, agent, sensor))
+    # 2 Hz readings: detection at 0.5 s, a 1.5 s gap (held), detection at 2.5 s, then silence
+    readings = [3.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 5.0]
+    contact, detected = [], []
+    for i, c in enumerate(readings):
+        sensor.push(0.5 * (i + 1), c)
+        sense.tick_once()
+        evaluate.tick_once()
+        contact.append(board.get("state/contact"))
+        detected.append(board.get("state/detected"))
+    assert detected == [c >= SEARCH.tau_d_gpm3 for c in readings]
+    # contact ends once the newest detection is 2 s old (at 4.5 s), and a detection after that is an onset
+    assert contact == [True, True, True, True, True, True, True, True, False, False, True]
+    assert board.get("state/onsets") == 2
+    with pytest.raises(ValueError, match="contact_hold_s"):
+        bh.EvaluatingOdourState(SEARCH, contact_hold_s=-1.0)
 
 
 # --------------------------------------------------------------------------- triggers
@@ -168,10 +191,10 @@ def test_detection_changes_preempt_according_to_the_strategy(on_onset, on_loss, 
     kw["helm"].goto((10.0, 0.0))
     board.set("plan", plan(detected=False, onsets=0))
     board.set("state/onsets", 1)
-    board.set("state/detected", True)
+    board.set("state/contact", True)
     assert due_after(node, board) is expected_onset
     board.set("plan", plan(detected=True, onsets=1))
-    board.set("state/detected", False)
+    board.set("state/contact", False)
     assert due_after(node, board) is expected_loss
     board.set("plan", plan(detected=True, onsets=1, preemptible=False))
     assert due_after(node, board) is None

@@ -36,7 +36,7 @@ def decide(node, agent, board, parameters, *, detected=False):
     for n in node.iterate():
         n.setup(**kw)
     board.set("state/parameters", parameters)
-    board.set("state/detected", detected)
+    board.set("state/contact", detected)
     board.set("state/due", bh.Due(Trigger.DETECTION, kw["cpu_clock"]()))
     node.tick_once()
     assert node.status == Status.SUCCESS
@@ -72,6 +72,28 @@ def test_crossflow_vector_alternates_sides_starting_towards_the_far_edge():
         assert length == pytest.approx(7.0)
         assert d.behaviour is Behaviour.CROSSFLOW
     assert signs == [-1, 1, -1]  # the far edge lies to the right (south) of the source direction
+
+
+def test_crossflow_vector_stays_inside_the_priors_crossflow_band():
+    board = mission_board()
+    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)
+    # 12 m north of the axis, estimate straight upflow: the left (north) leg of 20 m would end at y ~ 31.7,
+    # outside the prior's y in [-15, 15], so the leg turns to the other side even though it is the left's turn
+    agent = KinematicAgent(90.0, 12.0)
+    board.set("state/crossflow_sign", -1)
+    d = decide(node, agent, board, crafted(estimate=(120.0, 12.0), far_edge=(90.0, -5.0), far_d=20.0))
+    assert d.detail["sign"] == -1
+    assert -15.0 <= d.goal_m[1] <= 15.0
+    assert heading_and_length(d)[1] == pytest.approx(20.0)
+    # in a band too narrow for either side, the leg is shortened to end on the edge it heads for
+    narrow = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(10.0, 14.0))
+    node = hybrid.CrossflowVector(narrow, PARAMS, namespace=bh.NAMESPACE)
+    board.set("state/crossflow_sign", -1)
+    d = decide(node, KinematicAgent(90.0, 12.0), board, crafted(estimate=(120.0, 12.0), far_d=20.0))
+    heading, length = heading_and_length(d)
+    assert d.goal_m[1] == pytest.approx(14.0 if d.detail["sign"] > 0 else 10.0)
+    assert length == pytest.approx(2.0 / math.sin(GAMMA))
+    assert heading == pytest.approx(d.detail["sign"] * GAMMA)
 
 
 def test_detection_switch_selects_by_detection_state():

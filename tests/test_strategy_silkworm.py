@@ -12,7 +12,7 @@ from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import Behaviour, Mission, MissionStatus, Trigger
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
-PARAMS = StrategyParams()
+PARAMS = StrategyParams(contact_hold_s=0.0)  # scripted readings: contact is the reading itself
 UPFLOW = 0.0  # the flow goes west
 
 

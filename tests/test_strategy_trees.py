@@ -16,7 +16,7 @@ from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import Behaviour, Mission, MissionStatus, Trigger
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0), n_particles=500)
-PARAMS = StrategyParams()
+PARAMS = StrategyParams(contact_hold_s=0.0)  # scripted readings: contact is the reading itself
 GEOMETRY = {"water_depth_m": 20.0, "sensor_depth_m": 0.0, "source_depth_m": 0.0}
 GAMMA = math.radians(PARAMS.crossflow_angle_deg)
 
@@ -74,6 +74,24 @@ def test_hybrid_preempts_the_move_on_every_change_of_detection_state():
     assert not any(c[0] == "hold" for c in agent.commands)  # the boat never stopped in between
     counts = mission.record.counts()
     assert (counts.decisions, counts.switches, counts.continuations) == (3, 2, 0)
+    mission.stop()
+
+
+def test_hybrid_holds_contact_through_gaps_shorter_than_contact_hold_s():
+    params = StrategyParams()  # the default hold
+    agent, sensor = KinematicAgent(70.0, 0.0), ScriptedSensor()
+    belief = ParticleBelief(SEARCH, rng=np.random.default_rng(7), **GEOMETRY)
+    craft(belief, (100.0, 0.0), (6.0, 3.0))
+    mission = Mission("hybrid", agent, sensor, belief, SEARCH, params)
+    reading(mission, agent, sensor, 20.0)
+    assert mission.record[-1].behaviour is Behaviour.SOURCE_DIRECTED
+    gap = int(params.contact_hold_s / 0.5) - 1  # readings under tau_d that stay inside the hold
+    for _ in range(gap):
+        reading(mission, agent, sensor, 0.0, move_s=0.5)
+    assert all(d.behaviour is not Behaviour.CROSSFLOW for d in mission.record)  # a flicker is not a loss
+    reading(mission, agent, sensor, 0.0, move_s=0.5)  # the newest detection is now contact_hold_s old
+    lost = mission.record[-1]
+    assert (lost.behaviour, lost.trigger) == (Behaviour.CROSSFLOW, Trigger.DETECTION)
     mission.stop()
 
 

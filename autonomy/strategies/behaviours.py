@@ -52,8 +52,8 @@ class Plan:
     waypoints_m: tuple[Point, ...]
     issued_s: float
     deadline_s: float  # mission-clock time after which the plan is abandoned
-    detected: bool  # detection state when it was decided
-    onsets: int  # detection onsets counted when it was decided
+    detected: bool  # contact state when it was decided
+    onsets: int  # contact onsets counted when it was decided
     preemptible: bool  # whether a change of detection state may interrupt it
 
 
@@ -95,7 +95,9 @@ KEYS: dict[str, tuple[str, Callable[[], Any]]] = {
     "state/evaluated_s": ("time of the newest sample evaluated for detection", lambda: -math.inf),
     "state/concentration_gpm3": ("newest valid reading", lambda: math.nan),
     "state/detected": ("newest valid reading >= tau_d", lambda: False),
-    "state/onsets": ("number of detection onsets (no detection -> detection)", lambda: 0),
+    "state/last_detection_s": ("sample time of the newest valid reading >= tau_d", lambda: -math.inf),
+    "state/contact": ("in contact with the plume: a detection within the last contact_hold_s", lambda: False),
+    "state/onsets": ("number of contact onsets (no contact -> detection)", lambda: 0),
     "state/plume_found": ("a reading has reached tau_d", lambda: False),
     "state/memory": ("every detection, as Contact, for Memory Recovery", list),
     "state/revisited": ("memory indices already revisited by Memory Recovery", set),
@@ -228,16 +230,25 @@ class Sensing(OslBehaviour):
 
 
 class EvaluatingOdourState(OslBehaviour):
-    """Detection state c_t >= tau_d of the newest valid reading; counts detection onsets and keeps
-    every detection in memory. A NaN or infinite reading leaves the state unchanged."""
+    """Detection state c_t >= tau_d of the newest valid reading, and the contact state the decisions
+    use: in contact while the newest detection is less than ``contact_hold_s`` older than the newest
+    reading (with a hold of 0, contact is c_t >= tau_d itself). Counts contact onsets and keeps every
+    detection in memory. A NaN or infinite reading leaves the state unchanged.
 
-    READS = ("state/sample",)
-    WRITES = ("state/evaluated_s", "state/concentration_gpm3", "state/detected", "state/onsets",
-              "state/plume_found", "state/memory")
+    The hold is what keeps a 2 Hz reading stream from a patchy plume from flipping the Hybrid's
+    behaviour on every sample at the plume's fringe: one reading under tau_d between two detections
+    is not a loss of contact."""
 
-    def __init__(self, search: SearchParams, *, namespace: str = NAMESPACE) -> None:
+    READS = ("state/sample", "state/contact", "state/last_detection_s")
+    WRITES = ("state/evaluated_s", "state/concentration_gpm3", "state/detected", "state/last_detection_s",
+              "state/contact", "state/onsets", "state/plume_found", "state/memory")
+
+    def __init__(self, search: SearchParams, *, contact_hold_s: float = 0.0, namespace: str = NAMESPACE) -> None:
         super().__init__("Evaluating Odour State", namespace=namespace)
+        if not contact_hold_s >= 0:
+            raise ValueError(f"contact_hold_s must be >= 0, got {contact_hold_s!r}")
         self.tau_d = search.tau_d_gpm3
+        self.hold_s = contact_hold_s
 
     def update(self) -> Status:
         sample: Sample | None = self.bb.get("state/sample")
@@ -250,12 +261,17 @@ class EvaluatingOdourState(OslBehaviour):
         detected = c >= self.tau_d
         if detected:
             self.bb.get("state/memory").append(Contact(sample.time_s, self.helm.position_m(), c))
-            if not self.bb.get("state/detected"):
+            if not self.bb.get("state/contact"):
                 self.bb.set("state/onsets", self.bb.get("state/onsets") + 1)
             self.bb.set("state/plume_found", True)
+            self.bb.set("state/last_detection_s", sample.time_s)
+            contact = True
+        else:
+            contact = sample.time_s - self.bb.get("state/last_detection_s") < self.hold_s
         self.bb.set("state/detected", detected)
+        self.bb.set("state/contact", contact)
         self.bb.set("state/concentration_gpm3", c)
-        self.feedback_message = "detecting" if detected else "no detection"
+        self.feedback_message = "detecting" if detected else ("in contact" if contact else "no detection")
         return Status.SUCCESS
 
 
@@ -272,15 +288,15 @@ class PlumeNotFound(Condition):
 
 
 class OdourDetected(Condition):
-    """The newest valid reading is at or above tau_d (c_t >= tau_d)."""
+    """In contact with the plume (c_t >= tau_d, held for ``contact_hold_s``; see EvaluatingOdourState)."""
 
-    READS = ("state/detected",)
+    READS = ("state/contact",)
 
     def __init__(self, *, namespace: str = NAMESPACE) -> None:
         super().__init__("Odour Detected?", namespace=namespace)
 
     def check(self) -> bool:
-        return bool(self.bb.get("state/detected"))
+        return bool(self.bb.get("state/contact"))
 
 
 # --------------------------------------------------------------------------- moving
@@ -345,21 +361,16 @@ def zigzag_leg(here: Point, along: int, search: SearchParams, params: StrategyPa
     prior box farther from the agent; ``along`` flips when that leg would leave the box along the flow.
     A leg shorter than ``zigzag_leg_m`` (a box narrower than that) is stretched to it."""
     up = moves.upflow_rad(search.flow_direction_rad)
-    ux, uy = math.cos(up), math.sin(up)  # upflow axis
-    cx, cy = -uy, ux  # crossflow axis, to the left of upflow
-    corners = [(x, y) for x in search.prior_x_m for y in search.prior_y_m]
-    ups = [x * ux + y * uy for x, y in corners]
-    crosses = [x * cx + y * cy for x, y in corners]
-    here_up, here_cross = here[0] * ux + here[1] * uy, here[0] * cx + here[1] * cy
-    low, high = min(crosses), max(crosses)
+    (up_low, up_high), (low, high) = moves.box_extent(search.prior_x_m, search.prior_y_m, search.flow_direction_rad)
+    here_up, here_cross = moves.flow_coordinates(here, search.flow_direction_rad)
     target = high if high - here_cross >= here_cross - low else low
     side = 1 if target >= here_cross else -1
     a = math.radians(params.zigzag_angle_deg)
     length = max(abs(target - here_cross) / math.sin(a), params.zigzag_leg_m)
     advance = length * math.cos(a)
-    if along > 0 and here_up + advance > max(ups):
+    if along > 0 and here_up + advance > up_high:
         along = -1
-    elif along < 0 and here_up - advance < min(ups):
+    elif along < 0 and here_up - advance < up_low:
         along = 1
     heading = (up if along > 0 else up + math.pi) + along * side * a
     return moves.leg(here, heading, length), heading, along
@@ -413,7 +424,7 @@ class NoDecisionDue(OslBehaviour):
     budget spent, or (for a pre-emptible plan) a detection onset (``on_onset``) or a loss of contact
     (``on_loss``) since it was decided."""
 
-    READS = ("plan", "plan_waypoint", "state/detected", "state/onsets")
+    READS = ("plan", "plan_waypoint", "state/contact", "state/onsets")
     WRITES = ("state/due",)
     PORTS = ("helm", "cpu_clock")
 
@@ -431,7 +442,7 @@ class NoDecisionDue(OslBehaviour):
             return Trigger.TIMEOUT
         if plan.preemptible:
             onset = self.on_onset and self.bb.get("state/onsets") > plan.onsets
-            loss = self.on_loss and plan.detected and not self.bb.get("state/detected")
+            loss = self.on_loss and plan.detected and not self.bb.get("state/contact")
             if onset or loss:
                 return Trigger.DETECTION
         return None
@@ -453,7 +464,7 @@ class Decide(OslBehaviour):
 
     behaviour: Behaviour
     preemptible = True
-    READS = ("state/due", "state/detected", "state/onsets", "state/concentration_gpm3", "state/summary",
+    READS = ("state/due", "state/contact", "state/onsets", "state/concentration_gpm3", "state/summary",
              "state/parameters")
     WRITES = ("plan",)
     PORTS = ("helm", "record", "cpu_clock")
@@ -478,7 +489,7 @@ class Decide(OslBehaviour):
         behaviour = move.behaviour or self.behaviour
         due: Due = self.bb.get("state/due")
         now, here = self.helm.time_s, self.helm.position_m()
-        detected = bool(self.bb.get("state/detected"))
+        detected = bool(self.bb.get("state/contact"))
         decision = self.record.add(
             time_s=now, position_m=here, behaviour=behaviour, trigger=due.trigger, waypoints_m=move.waypoints_m,
             concentration_gpm3=self.bb.get("state/concentration_gpm3"), detected=detected,
@@ -712,7 +723,8 @@ def recovery_branch(search: SearchParams, params: StrategyParams, namespace: str
 def plume_search_branch(search: SearchParams, params: StrategyParams, namespace: str) -> py_trees.behaviour.Behaviour:
     """→ Initial Plume Search: sense, and zig-zag upflow until the first detection."""
     return py_trees.composites.Sequence("Initial Plume Search", memory=False, children=[
-        Sensing(params, namespace=namespace), EvaluatingOdourState(search, namespace=namespace),
+        Sensing(params, namespace=namespace),
+        EvaluatingOdourState(search, contact_hold_s=params.contact_hold_s, namespace=namespace),
         PlumeNotFound(namespace=namespace), ZigZagUpflow(search, params, namespace=namespace)])
 
 
@@ -726,7 +738,8 @@ def reactive_branch(name: str, search: SearchParams, params: StrategyParams, del
         NoDecisionDue(on_onset=on_onset, on_loss=on_loss, namespace=namespace), deliberative])
     return py_trees.composites.Parallel(
         name, policy=py_trees.common.ParallelPolicy.SuccessOnSelected([moving], synchronise=False),
-        children=[Sensing(params, namespace=namespace), EvaluatingOdourState(search, namespace=namespace),
+        children=[Sensing(params, namespace=namespace),
+                  EvaluatingOdourState(search, contact_hold_s=params.contact_hold_s, namespace=namespace),
                   triggers, moving])
 
 

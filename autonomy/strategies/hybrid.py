@@ -18,6 +18,8 @@ deliberative branch decides in the same tick and Moving sends the new goal at on
 
 from __future__ import annotations
 
+import math
+
 import py_trees
 
 from autonomy.config import SearchParams, StrategyParams
@@ -33,6 +35,7 @@ from autonomy.strategies.behaviours import (
     reactive_branch,
     recovery_branch,
 )
+from autonomy.strategies.moves import Point
 from autonomy.strategies.records import Behaviour
 
 
@@ -53,7 +56,9 @@ class SourceDirectedVector(Decide):
 
 class CrossflowVector(Decide):
     """v_x: alpha_e +- gamma, alternating sides, as long as the distance to the farther estimated
-    plume boundary."""
+    plume boundary. A leg that would end outside the prior's crossflow band (the source lies in it, so
+    its plume does too) turns to the other side; if that side leaves the band as well, the leg is
+    shortened to end on the band's edge."""
 
     behaviour = Behaviour.CROSSFLOW
     WRITES = (*Decide.WRITES, "state/crossflow_sign")
@@ -61,15 +66,39 @@ class CrossflowVector(Decide):
 
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
         super().__init__("Crossflow Vector v_x", search, params, namespace=namespace)
+        _, self.band_m = moves.box_extent(search.prior_x_m, search.prior_y_m, search.flow_direction_rad)
 
     def decide(self) -> Move:
         p, here = self.parameters, self.helm.position_m()
         sign = next_crossflow_sign(self.bb.get("state/crossflow_sign"), here, p, self.search.flow_direction_rad)
+        goal, length, angle = self._goal(here, sign)
+        if self._outside_m(goal) > 0:
+            other = self._goal(here, -sign)
+            if self._outside_m(other[0]) < self._outside_m(goal):
+                sign, (goal, length, angle) = -sign, other
+        if self._outside_m(goal) > 0:
+            length = moves.clamp_step(self._length_to_band_m(here, angle), self.params)
+            goal = moves.leg(here, angle, length)
         self.bb.set("state/crossflow_sign", sign)
-        goal, length, angle = moves.crossflow_goal(here, p.estimate_m, p.far_edge_distance_m, sign,
-                                                   self.search.flow_direction_rad, self.params)
         return Move((goal,), {"length_m": length, "angle_rad": angle, "sign": sign,
                               "far_edge_distance_m": p.far_edge_distance_m})
+
+    def _goal(self, here: Point, sign: int) -> tuple[Point, float, float]:
+        return moves.crossflow_goal(here, self.parameters.estimate_m, self.parameters.far_edge_distance_m, sign,
+                                    self.search.flow_direction_rad, self.params)
+
+    def _outside_m(self, point: Point) -> float:
+        """How far ``point`` lies outside the crossflow band (0 inside)."""
+        cross = moves.flow_coordinates(point, self.search.flow_direction_rad)[1]
+        low, high = self.band_m
+        return max(low - cross, cross - high, 0.0)
+
+    def _length_to_band_m(self, here: Point, angle: float) -> float:
+        """Distance along ``angle`` from ``here`` to the band edge it heads for (0 if it heads away)."""
+        cross = moves.flow_coordinates(here, self.search.flow_direction_rad)[1]
+        rate = moves.flow_coordinates((math.cos(angle), math.sin(angle)), self.search.flow_direction_rad)[1]
+        edge = self.band_m[1] if rate > 0 else self.band_m[0]
+        return max((edge - cross) / rate, 0.0) if abs(rate) > 1e-9 else math.inf
 
 
 def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py_trees.behaviour.Behaviour:

@@ -34,6 +34,27 @@ def wrap_rad(angle: float) -> float:
     return math.pi if wrapped == -math.pi else wrapped
 
 
+def flow_axes(flow_direction_rad: float) -> tuple[Point, Point]:
+    """Unit vectors of the upflow axis and of the crossflow axis (to the left of upflow)."""
+    up = upflow_rad(flow_direction_rad)
+    ux, uy = math.cos(up), math.sin(up)
+    return (ux, uy), (-uy, ux)
+
+
+def flow_coordinates(point: Point, flow_direction_rad: float) -> Point:
+    """``point`` in flow coordinates: (upflow, crossflow) metres."""
+    (ux, uy), (cx, cy) = flow_axes(flow_direction_rad)
+    return point[0] * ux + point[1] * uy, point[0] * cx + point[1] * cy
+
+
+def box_extent(x_range_m: tuple[float, float], y_range_m: tuple[float, float],
+               flow_direction_rad: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The (low, high) upflow and crossflow extents of an axis-aligned box (e.g. the prior's)."""
+    corners = [flow_coordinates((x, y), flow_direction_rad) for x in x_range_m for y in y_range_m]
+    ups, crosses = [c[0] for c in corners], [c[1] for c in corners]
+    return (min(ups), max(ups)), (min(crosses), max(crosses))
+
+
 def clamp_step(length_m: float, params: StrategyParams) -> float:
     """A step length limited to [min_step_m, max_step_m]; NaN (an undefined length) becomes the minimum."""
     if not math.isfinite(length_m):
