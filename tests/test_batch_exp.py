@@ -9,7 +9,7 @@ from autonomy.belief.batch_exp import EXP_FLUSH, exp_batch
 
 def _exp(x: np.ndarray) -> np.ndarray:
     out = np.array(x, dtype=np.float64)
-    exp_batch(out, out.size, np.empty(out.size, dtype=np.int64))
+    exp_batch(out, out.size)
     return out
 
 
@@ -29,5 +29,5 @@ def test_flushes_below_the_floor_and_overflows_to_inf():
 
 def test_only_the_first_n_are_touched():
     x = np.array([0.0, 1.0, 2.0])
-    exp_batch(x, 2, np.empty(3, dtype=np.int64))
+    exp_batch(x, 2)
     assert x[2] == 2.0 and x[0] == 1.0

@@ -38,7 +38,7 @@ import math
 import numpy as np
 from numba import njit
 
-from autonomy.belief.batch_exp import exp_batch
+from autonomy.belief.batch_exp import exp_inline
 
 THETA_NAMES: tuple[str, ...] = ("x_s_m", "y_s_m", "q_gps", "d_y_m2ps", "d_z_m2ps")
 X_S, Y_S, Q, D_Y, D_Z = range(5)
@@ -51,10 +51,10 @@ N_SERIES = int(math.floor(math.sqrt(2 * TAIL_EXPONENT) / (math.pi * SWITCH_SIGMA
 """Terms k = 1..N_SERIES of the cosine series: beyond, ``q^(k^2) < exp(-TAIL_EXPONENT)`` for a thick plume."""
 FLUSH = 1e-150
 """Concentrations (g/m^3) below this count as 0 in the likelihood (no subnormal arithmetic)."""
+if N_SERIES != 15:
+    raise ImportError(f"series() sums 15 terms, but SWITCH_SIGMA_FRACTION and TAIL_EXPONENT need {N_SERIES}")
 SERIES_Q6 = 4.7e-9
-"""q above which terms k = 2..6 of the series are summed (q^36 > 1e-300)."""
-SERIES_Q7 = 0.29
-"""q above which terms k >= 7 are summed (q^225 > 1e-121); a thick plume has q < 0.82."""
+"""q above which terms k >= 2 of the series are summed (q^29 > 1e-241: no subnormal products)."""
 A_MIN_M = 1e-6
 """Downstream distances in (0, 1 um) are taken as 1 um: the point source is singular at itself."""
 
@@ -189,9 +189,6 @@ class PlumeKernel:
         self.pack = np.empty((N_PACK, n))
         self.thin_i = np.empty(n, dtype=np.int64)
         self.thick_i = np.empty(n, dtype=np.int64)
-        width = max(self.img_d2.shape[0], 1)
-        self.xs = np.empty(n * width)
-        self.bits = np.empty(n * width, dtype=np.int64)
 
     def set_particles(self, theta_t: np.ndarray) -> None:
         """Recompute the per-particle constants from ``theta_t`` (5, n)."""
@@ -200,34 +197,31 @@ class PlumeKernel:
     def evaluate(self, x_m: float, y_m: float, out: np.ndarray) -> None:
         """``out`` = C of every particle at ``(x_m, y_m)``."""
         _concentration_all(x_m, y_m, self.cos_d, self.sin_d, self.k, self.img_d2, self.coef, self.geo, self.pack,
-                           self.thin_i, self.thick_i, self.xs, self.bits, out)
+                           self.thin_i, self.thick_i, out)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def plume_prepare(x: float, y: float, cos_d: float, sin_d: float, k: np.ndarray, geo: np.ndarray,
-                  bits: np.ndarray) -> None:
-    """For every particle, branch-free (vectorised), the rows G_* of ``geo``: ``a`` the downstream
-    distance of ``(x, y)`` (<= 0 upstream), ``1/a`` (``a`` clamped to ``A_MIN_M``), the crosswind exponent
-    E and ``exp(-E)``, and an upper bound of C: each image family sums to at most its largest term plus
-    its integral, so ``V <= 2 + sigma_z sqrt(2 pi) / H`` and ``C <= exp(-E) (2 pimg / a + pf / sqrt(a))``,
+def plume_prepare(x: float, y: float, cos_d: float, sin_d: float, k: np.ndarray, geo: np.ndarray) -> None:
+    """For every particle, in one branch-free (vectorised) pass, the rows G_* of ``geo``: ``a`` the
+    downstream distance of ``(x, y)`` (<= 0 upstream), ``1/a`` (``a`` clamped to ``A_MIN_M``), the crosswind
+    exponent E and ``exp(-E)``, and an upper bound of C: each image family sums to at most its largest term
+    plus its integral, so ``V <= 2 + sigma_z sqrt(2 pi) / H`` and ``C <= exp(-E) (2 pimg / a + pf / sqrt(a))``,
     with ``1 / sqrt(a) <= (1 + 1/a) / 2``."""
     xs, ys, ky, pimg, pf = k[C_XS], k[C_YS], k[C_KY], k[C_PIMG], k[C_PF]
     a, inv_a, e, ex, bound = geo[G_A], geo[G_INV_A], geo[G_E], geo[G_EXP_E], geo[G_BOUND]
-    n = xs.shape[0]
-    for i in range(n):
+    for i in range(xs.shape[0]):
         dx = x - xs[i]
         dy = y - ys[i]
         along = dx * cos_d + dy * sin_d
         c = dy * cos_d - dx * sin_d
         inv = 1.0 / (along if along > A_MIN_M else A_MIN_M)
         ei = ky[i] * c * c * inv
+        exi = exp_inline(-ei)
         a[i] = along
         inv_a[i] = inv
         e[i] = ei
-        ex[i] = -ei
-    exp_batch(ex, n, bits)
-    for i in range(n):
-        bound[i] = ex[i] * (2.0 * pimg[i] * inv_a[i] + 0.5 * pf[i] * (1.0 + inv_a[i]))
+        ex[i] = exi
+        bound[i] = exi * (2.0 * pimg[i] * inv + 0.5 * pf[i] * (1.0 + inv))
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -252,33 +246,27 @@ def plume_select(k: np.ndarray, geo: np.ndarray, lin: float, quad: float, thresh
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def plume_evaluate(n_thin: int, n_thick: int, thin_i: np.ndarray, thick_i: np.ndarray, k: np.ndarray,
-                   geo: np.ndarray, img_d2: np.ndarray, coef: np.ndarray, pack: np.ndarray, xs: np.ndarray,
-                   bits: np.ndarray) -> None:
+                   geo: np.ndarray, img_d2: np.ndarray, coef: np.ndarray, pack: np.ndarray) -> None:
     """The concentrations of the particles ``thin_i[:n_thin]`` and ``thick_i[:n_thick]`` (selected by
     :func:`plume_select`) into ``pack[K_THIN_C, :n_thin]`` and ``pack[K_THICK_C, :n_thick]``. Their
     inputs are first gathered into contiguous rows; then fixed-length loops (vectorised) with
-    ``len(img_d2)`` exps per thin plume and one per thick one (``q``, then N_SERIES multiply-adds)."""
+    ``len(img_d2)`` exps per thin plume and one per thick one (``q``, then the series)."""
     kz, pimg, pf, gq = k[C_KZ], k[C_PIMG], k[C_PF], k[C_GQ]
     a, inv_a, e, ex = geo[G_A], geo[G_INV_A], geo[G_E], geo[G_EXP_E]
     thin_e, thin_ex, thin_kza, thin_c = pack[K_THIN_E], pack[K_THIN_EX], pack[K_THIN_KZA], pack[K_THIN_C]
     thick_q, thick_c = pack[K_THICK_Q], pack[K_THICK_C]
-    # thin plumes: pimg / a * sum_j exp(-E - kz d_j^2 / a), laid out image-major; an image at the
-    # sensor's depth (d = 0: sensor and source at the same depth) contributes exp(-E), already known
+    # thin plumes: pimg / a * sum_j exp(-E - kz d_j^2 / a), image by image; an image at the sensor's
+    # depth (d = 0: sensor and source at the same depth) contributes exp(-E), already known
     for t in range(n_thin):
         i = thin_i[t]
         thin_e[t] = e[i]
         thin_ex[t] = ex[i] if img_d2[0] == 0.0 else 0.0
         thin_kza[t] = kz[i] * inv_a[i]
         thin_c[t] = pimg[i] * inv_a[i]
-    s0 = 1 if img_d2[0] == 0.0 else 0
-    n_d = img_d2.shape[0] - s0
-    for s in range(n_d):
+    for s in range(1 if img_d2[0] == 0.0 else 0, img_d2.shape[0]):
+        d2 = img_d2[s]
         for t in range(n_thin):
-            xs[s * n_thin + t] = -thin_e[t] - thin_kza[t] * img_d2[s0 + s]
-    exp_batch(xs, n_thin * n_d, bits)
-    for s in range(n_d):
-        for t in range(n_thin):
-            thin_ex[t] += xs[s * n_thin + t]
+            thin_ex[t] += exp_inline(-thin_e[t] - thin_kza[t] * d2)
     for t in range(n_thin):
         thin_c[t] *= thin_ex[t]
     # thick plumes: pf exp(-E) / sqrt(a) * F(q)
@@ -286,24 +274,24 @@ def plume_evaluate(n_thin: int, n_thick: int, thin_i: np.ndarray, thick_i: np.nd
         i = thick_i[t]
         thick_q[t] = -gq[i] * a[i]
         thick_c[t] = pf[i] * math.sqrt(inv_a[i]) * ex[i]
-    exp_batch(thick_q, n_thick, bits)
+    for t in range(n_thick):
+        thick_q[t] = exp_inline(thick_q[t])
     for t in range(n_thick):
         thick_c[t] *= series(thick_q[t], coef)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def plume_thick_dense(k: np.ndarray, geo: np.ndarray, coef: np.ndarray, lin: float, quad: float, threshold: float,
-                      q: np.ndarray, out: np.ndarray, bits: np.ndarray) -> None:
+                      q: np.ndarray, out: np.ndarray) -> None:
     """Dense twin of :func:`plume_select` + :func:`plume_evaluate` for thick plumes: ``out[i]`` = C of
     particle ``i`` if :func:`plume_select` would list it as thick, else 0, for every particle at once
-    (no gathers: vectorised; cheaper when most particles are selected). ``q``: scratch of length N."""
+    (no gathers: vectorised; cheaper when most particles are selected). ``q``: scratch of length N (the
+    exps and the series in one loop would need more registers than there are)."""
     pf, gq, asw = k[C_PF], k[C_GQ], k[C_ASW]
     a, inv_a, ex, ub = geo[G_A], geo[G_INV_A], geo[G_EXP_E], geo[G_BOUND]
-    n = a.shape[0]
-    for i in range(n):
-        q[i] = -gq[i] * (a[i] if a[i] > A_MIN_M else A_MIN_M)
-    exp_batch(q, n, bits)
-    for i in range(n):
+    for i in range(a.shape[0]):
+        q[i] = exp_inline(-gq[i] * (a[i] if a[i] > A_MIN_M else A_MIN_M))
+    for i in range(a.shape[0]):
         c = pf[i] * math.sqrt(inv_a[i]) * ex[i] * series(q[i], coef)
         keep = (a[i] > asw[i]) & (ub[i] * (lin + quad * ub[i]) > threshold)
         out[i] = c if keep else 0.0
@@ -311,35 +299,51 @@ def plume_thick_dense(k: np.ndarray, geo: np.ndarray, coef: np.ndarray, lin: flo
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, inline="always")
 def series(q: float, coef: np.ndarray) -> float:
-    """``F(q) = 1 + sum_{k=1}^{N_SERIES} coef[k-1] q^(k^2)`` for ``0 <= q < 0.82`` (a thick plume), with
-    ``q^((k+1)^2) = q^(k^2) q^(2k+1)``. Branch-free and free of subnormal numbers: terms k = 2..6 only
-    from q > SERIES_Q6 (else q^4 < 1e-33), terms k >= 7 only from q > SERIES_Q7 (else q^49 < 1e-26),
-    so every product stays above 1e-300."""
-    f = 1.0 + coef[0] * q
-    qk2 = q if q > SERIES_Q6 else 0.0
-    q2 = qk2 * qk2
-    step = q2 * qk2
-    for s in range(1, 6):
-        qk2 *= step
-        step *= q2
-        f += coef[s] * qk2
-    keep = 1.0 if q > SERIES_Q7 else 0.0
-    qk2 *= keep
-    step *= keep
-    for s in range(6, N_SERIES):
-        qk2 *= step
-        step *= q2
-        f += coef[s] * qk2
-    return f
+    """``F(q) = 1 + sum_{k=1}^{15} coef[k-1] q^(k^2)`` for ``0 <= q < 0.82`` (a thick plume), nested as
+    ``1 + q (c_1 + q^3 (c_2 + q^5 (c_3 + ... (c_14 + q^29 c_15))))`` (odd powers summing to k^2): 15
+    multiplications for the powers, 15 multiply-adds. Branch-free and free of subnormal numbers: every
+    product is at least ``q^29 > 1e-241`` for q > SERIES_Q6; below, the terms k >= 2 (< q^4 < 1e-33) are
+    dropped (their powers are 0)."""
+    qg = q if q > SERIES_Q6 else 0.0
+    q2 = qg * qg
+    q3 = qg * q2
+    q5 = q3 * q2
+    q7 = q5 * q2
+    q9 = q7 * q2
+    q11 = q9 * q2
+    q13 = q11 * q2
+    q15 = q13 * q2
+    q17 = q15 * q2
+    q19 = q17 * q2
+    q21 = q19 * q2
+    q23 = q21 * q2
+    q25 = q23 * q2
+    q27 = q25 * q2
+    q29 = q27 * q2
+    f = coef[13] + q29 * coef[14]
+    f = coef[12] + q27 * f
+    f = coef[11] + q25 * f
+    f = coef[10] + q23 * f
+    f = coef[9] + q21 * f
+    f = coef[8] + q19 * f
+    f = coef[7] + q17 * f
+    f = coef[6] + q15 * f
+    f = coef[5] + q13 * f
+    f = coef[4] + q11 * f
+    f = coef[3] + q9 * f
+    f = coef[2] + q7 * f
+    f = coef[1] + q5 * f
+    f = coef[0] + q3 * f
+    return 1.0 + q * f
 
 
 @njit(cache=True, error_model="numpy")
 def _concentration_all(x: float, y: float, cos_d: float, sin_d: float, k: np.ndarray, img_d2: np.ndarray,
                        coef: np.ndarray, geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray,
-                       thick_i: np.ndarray, xs: np.ndarray, bits: np.ndarray, out: np.ndarray) -> None:
-    plume_prepare(x, y, cos_d, sin_d, k, geo, bits)
+                       thick_i: np.ndarray, out: np.ndarray) -> None:
+    plume_prepare(x, y, cos_d, sin_d, k, geo)
     n_thin, n_thick = plume_select(k, geo, 0.0, 0.0, -1.0, thin_i, thick_i)
-    plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
+    plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack)
     out[:] = 0.0
     for t in range(n_thin):
         out[thin_i[t]] = pack[K_THIN_C, t]

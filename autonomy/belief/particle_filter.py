@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-from autonomy.belief.batch_exp import exp_batch
+from autonomy.belief.batch_exp import exp_batch, exp_inline
 from autonomy.belief.gaussian_plume import (
     FLUSH,
     K_THICK_C,
@@ -81,16 +81,13 @@ def weight_sums(w: np.ndarray, state: np.ndarray) -> None:
     state[S_SUM_W2] = s2
 
 
-@njit(cache=True, error_model="numpy")
-def rebase(logw: np.ndarray, w: np.ndarray, state: np.ndarray, xs: np.ndarray, bits: np.ndarray) -> None:
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def rebase(logw: np.ndarray, w: np.ndarray, state: np.ndarray) -> None:
     """Recompute every linear weight ``exp(logw - shift)`` with ``shift`` the largest log-weight."""
-    n = logw.shape[0]
     shift = logw.max()
     state[S_SHIFT] = shift
-    for i in range(n):
-        xs[i] = logw[i] - shift
-    exp_batch(xs, n, bits)
-    w[:] = xs[:n]
+    for i in range(logw.shape[0]):
+        w[i] = exp_inline(logw[i] - shift)
     weight_sums(w, state)
 
 
@@ -117,30 +114,28 @@ def intermittent_gain(c: float, z: float, par: np.ndarray) -> float:
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _apply_gains(ids: np.ndarray, gains: np.ndarray, count: int, shift: float, logw: np.ndarray, w: np.ndarray,
-                 llh: np.ndarray, xs: np.ndarray, bits: np.ndarray) -> None:
-    """Add ``gains[:count]`` to the log-weights of particles ``ids[:count]``; refresh their weights."""
+                 llh: np.ndarray) -> None:
+    """Add ``gains[:count]`` to the log-weights of particles ``ids[:count]``; refresh their weights.
+    ``gains`` is overwritten (the exponentials are taken in a contiguous, vectorised pass)."""
     for t in range(count):
         i = ids[t]
         lw = logw[i] + gains[t]
         logw[i] = lw
         llh[i] += gains[t]
-        xs[t] = lw - shift
-    exp_batch(xs, count, bits)
+        gains[t] = lw - shift
+    exp_batch(gains, count)
     for t in range(count):
-        w[ids[t]] = xs[t]
+        w[ids[t]] = gains[t]
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _apply_gains_dense(gains: np.ndarray, shift: float, logw: np.ndarray, w: np.ndarray, llh: np.ndarray,
-                       xs: np.ndarray, bits: np.ndarray) -> None:
+def _apply_gains_dense(gains: np.ndarray, shift: float, logw: np.ndarray, w: np.ndarray, llh: np.ndarray) -> None:
     """Add ``gains`` (0 where a particle is not updated) to every log-weight; refresh every weight."""
-    n = logw.shape[0]
-    for i in range(n):
-        logw[i] += gains[i]
+    for i in range(logw.shape[0]):
+        lw = logw[i] + gains[i]
+        logw[i] = lw
         llh[i] += gains[i]
-        xs[i] = logw[i] - shift
-    exp_batch(xs, n, bits)
-    w[:] = xs[:n]
+        w[i] = exp_inline(lw - shift)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -163,8 +158,7 @@ def _gains(c: np.ndarray, count: int, z: float, mode: int, par: np.ndarray) -> N
 @njit(cache=True, error_model="numpy")
 def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: float, sin_d: float, k: np.ndarray,
                       img_d2: np.ndarray, coef: np.ndarray, geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray,
-                      thick_i: np.ndarray, xs: np.ndarray, bits: np.ndarray, logw: np.ndarray, w: np.ndarray,
-                      llh: np.ndarray, state: np.ndarray) -> int:
+                      thick_i: np.ndarray, logw: np.ndarray, w: np.ndarray, llh: np.ndarray, state: np.ndarray) -> int:
     """Apply one reading ``z`` taken at ``(x, y)`` and refresh the weight sums; returns how many particles
     could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s."""
     n = logw.shape[0]
@@ -181,26 +175,26 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
         lin, quad = z / ((1.0 - pm) * sigma * sigma), 1.0 / (2.0 * (1.0 - pm) * (1.0 - pm) * sigma * sigma)
     else:
         lin, quad = z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
-    plume_prepare(x, y, cos_d, sin_d, k, geo, bits)
+    plume_prepare(x, y, cos_d, sin_d, k, geo)
     n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
     shift = state[S_SHIFT]
     if not censored and n_thin + n_thick > DENSE_FRACTION * n:
         # most particles see the reading: thick plumes and the weights densely, the same numbers
-        plume_evaluate(n_thin, 0, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
+        plume_evaluate(n_thin, 0, thin_i, thick_i, k, geo, img_d2, coef, pack)
         c = pack[K_THICK_C]
-        plume_thick_dense(k, geo, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], c, bits)
+        plume_thick_dense(k, geo, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], c)
         for t in range(n_thin):
             c[thin_i[t]] = pack[K_THIN_C, t]
         _gains(c, n, z, mode, par)
-        _apply_gains_dense(c, shift, logw, w, llh, xs, bits)
+        _apply_gains_dense(c, shift, logw, w, llh)
     else:
-        plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
+        plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack)
         for ids, c, count in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
             _gains(c, count, z, mode, par)
-            _apply_gains(ids, c, count, shift, logw, w, llh, xs, bits)
+            _apply_gains(ids, c, count, shift, logw, w, llh)
     weight_sums(w, state)
     if not _REBASE_LOW <= state[S_SUM_W] <= _REBASE_HIGH:
-        rebase(logw, w, state, xs, bits)
+        rebase(logw, w, state)
     return n_thin + n_thick
 
 
@@ -408,7 +402,7 @@ class ParticleBelief:
         with np.errstate(divide="ignore"):
             self._logw[:] = np.log(w / w.max())
         self._llh[:] = 0.0
-        rebase(self._logw, self._w, self._state, self._plume.xs, self._plume.bits)
+        rebase(self._logw, self._w, self._state)
 
     # ------------------------------------------------------------------ update
 
@@ -424,8 +418,8 @@ class ParticleBelief:
             raise ValueError(f"update: agent position must be finite, got ({x_m!r}, {y_m!r})")
         p = self._plume
         self.n_seen_last = likelihood_update(x, y, z, self._par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo,
-                                             p.pack, p.thin_i, p.thick_i, p.xs, p.bits, self._logw, self._w,
-                                             self._llh, self._state)
+                                             p.pack, p.thin_i, p.thick_i, self._logw, self._w, self._llh,
+                                             self._state)
         self.n_updates += 1
         state = self._state
         if state[S_SUM_W] * state[S_SUM_W] < self._ess_min * state[S_SUM_W2]:
