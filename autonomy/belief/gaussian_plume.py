@@ -201,14 +201,17 @@ class PlumeKernel:
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def plume_prepare(x: float, y: float, cos_d: float, sin_d: float, k: np.ndarray, geo: np.ndarray) -> None:
+def plume_prepare(x: float, y: float, cos_d: float, sin_d: float, k: np.ndarray, geo: np.ndarray, lin: float,
+                  quad: float, threshold: float) -> int:
     """For every particle, in one branch-free (vectorised) pass, the rows G_* of ``geo``: ``a`` the
     downstream distance of ``(x, y)`` (<= 0 upstream), ``1/a`` (``a`` clamped to ``A_MIN_M``), the crosswind
-    exponent E and ``exp(-E)``, and an upper bound of C: each image family sums to at most its largest term
-    plus its integral, so ``V <= 2 + sigma_z sqrt(2 pi) / H`` and ``C <= exp(-E) (2 pimg / a + pf / sqrt(a))``,
-    with ``1 / sqrt(a) <= (1 + 1/a) / 2``."""
+    exponent E and ``exp(-E)``, and an upper bound ``ub`` of C: each image family sums to at most its largest
+    term plus its integral, so ``V <= 2 + sigma_z sqrt(2 pi) / H`` and ``C <= exp(-E) (2 pimg / a + pf /
+    sqrt(a))``, with ``1 / sqrt(a) <= (1 + 1/a) / 2``. Returns how many particles :func:`plume_select` will
+    select with these ``lin, quad, threshold``."""
     xs, ys, ky, pimg, pf = k[C_XS], k[C_YS], k[C_KY], k[C_PIMG], k[C_PF]
     a, inv_a, e, ex, bound = geo[G_A], geo[G_INV_A], geo[G_E], geo[G_EXP_E], geo[G_BOUND]
+    n_keep = 0
     for i in range(xs.shape[0]):
         dx = x - xs[i]
         dy = y - ys[i]
@@ -221,7 +224,10 @@ def plume_prepare(x: float, y: float, cos_d: float, sin_d: float, k: np.ndarray,
         inv_a[i] = inv
         e[i] = ei
         ex[i] = exi
-        bound[i] = exi * (2.0 * pimg[i] * inv + 0.5 * pf[i] * (1.0 + inv))
+        ub = exi * (2.0 * pimg[i] * inv + 0.5 * pf[i] * (1.0 + inv))
+        bound[i] = ub
+        n_keep += (along > 0.0) & (ub * (lin + quad * ub) > threshold)
+    return n_keep
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -276,29 +282,56 @@ def plume_evaluate(n_thin: int, n_thick: int, thin_i: np.ndarray, thick_i: np.nd
         thick_c[t] = pf[i] * math.sqrt(inv_a[i]) * ex[i]
     for t in range(n_thick):
         thick_q[t] = exp_inline(thick_q[t])
+    c = series_coefficients(coef)
     for t in range(n_thick):
-        thick_c[t] *= series(thick_q[t], coef)
+        thick_c[t] *= series(thick_q[t], c)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def plume_thick_dense(k: np.ndarray, geo: np.ndarray, coef: np.ndarray, lin: float, quad: float, threshold: float,
-                      q: np.ndarray, out: np.ndarray) -> None:
-    """Dense twin of :func:`plume_select` + :func:`plume_evaluate` for thick plumes: ``out[i]`` = C of
-    particle ``i`` if :func:`plume_select` would list it as thick, else 0, for every particle at once
-    (no gathers: vectorised; cheaper when most particles are selected). ``q``: scratch of length N (the
-    exps and the series in one loop would need more registers than there are)."""
-    pf, gq, asw = k[C_PF], k[C_GQ], k[C_ASW]
-    a, inv_a, ex, ub = geo[G_A], geo[G_INV_A], geo[G_EXP_E], geo[G_BOUND]
-    for i in range(a.shape[0]):
-        q[i] = exp_inline(-gq[i] * (a[i] if a[i] > A_MIN_M else A_MIN_M))
-    for i in range(a.shape[0]):
-        c = pf[i] * math.sqrt(inv_a[i]) * ex[i] * series(q[i], coef)
-        keep = (a[i] > asw[i]) & (ub[i] * (lin + quad * ub[i]) > threshold)
-        out[i] = c if keep else 0.0
+def plume_dense(k: np.ndarray, geo: np.ndarray, img_d2: np.ndarray, coef: np.ndarray, lin: float, quad: float,
+                threshold: float, v: np.ndarray, acc: np.ndarray, out: np.ndarray) -> None:
+    """Dense twin of :func:`plume_select` + :func:`plume_evaluate`: ``out[i]`` = C of particle ``i`` if
+    :func:`plume_select` would select it (the same number, bit for bit), else 0, for every particle at
+    once: no gathers, every loop vectorised (cheaper when most particles are selected). Each particle
+    pays ``max(1, len(img_d2) - [img_d2[0] == 0])`` exps: the first is ``q`` for a thick plume and the
+    first image for a thin one. ``v``, ``acc``: scratch of length N (a single loop with both the exps
+    and the series would need more registers than there are)."""
+    kz, pimg, pf, gq, asw = k[C_KZ], k[C_PIMG], k[C_PF], k[C_GQ], k[C_ASW]
+    a, inv_a, e, ex, ub = geo[G_A], geo[G_INV_A], geo[G_E], geo[G_EXP_E], geo[G_BOUND]
+    n = a.shape[0]
+    s0 = 1 if img_d2[0] == 0.0 else 0
+    d2_first = img_d2[s0] if s0 < img_d2.shape[0] else math.inf  # exp(-inf) = 0: adds nothing
+    for i in range(n):
+        kza = kz[i] * inv_a[i]
+        thin_arg = -e[i] - kza * d2_first
+        v[i] = exp_inline(-gq[i] * a[i] if a[i] > asw[i] else thin_arg)
+    for i in range(n):
+        acc[i] = (ex[i] if s0 == 1 else 0.0) + v[i]
+    for s in range(s0 + 1, img_d2.shape[0]):
+        d2 = img_d2[s]
+        for i in range(n):
+            kza = kz[i] * inv_a[i]
+            acc[i] += exp_inline(-e[i] - kza * d2)
+    cf = series_coefficients(coef)
+    for i in range(n):
+        thick = a[i] > asw[i]
+        keep = (a[i] > 0.0) & (ub[i] * (lin + quad * ub[i]) > threshold)
+        # a thin plume's v may be anywhere in [0, 1]: the series of 0 keeps its products off subnormals
+        c_thick = pf[i] * math.sqrt(inv_a[i]) * ex[i] * series(v[i] if thick else 0.0, cf)
+        c_thin = pimg[i] * inv_a[i] * acc[i]
+        out[i] = (c_thick if thick else c_thin) if keep else 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def series_coefficients(coef: np.ndarray) -> tuple:
+    """``coef`` as a tuple, to be taken before a loop calling :func:`series`: values in registers,
+    which LLVM cannot assume of an array that the loop's stores might alias."""
+    return (coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7], coef[8], coef[9], coef[10],
+            coef[11], coef[12], coef[13], coef[14])
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, inline="always")
-def series(q: float, coef: np.ndarray) -> float:
+def series(q: float, coef: tuple) -> float:
     """``F(q) = 1 + sum_{k=1}^{15} coef[k-1] q^(k^2)`` for ``0 <= q < 0.82`` (a thick plume), nested as
     ``1 + q (c_1 + q^3 (c_2 + q^5 (c_3 + ... (c_14 + q^29 c_15))))`` (odd powers summing to k^2): 15
     multiplications for the powers, 15 multiply-adds. Branch-free and free of subnormal numbers: every
@@ -341,7 +374,7 @@ def series(q: float, coef: np.ndarray) -> float:
 def _concentration_all(x: float, y: float, cos_d: float, sin_d: float, k: np.ndarray, img_d2: np.ndarray,
                        coef: np.ndarray, geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray,
                        thick_i: np.ndarray, out: np.ndarray) -> None:
-    plume_prepare(x, y, cos_d, sin_d, k, geo)
+    plume_prepare(x, y, cos_d, sin_d, k, geo, 0.0, 0.0, -1.0)  # every downstream particle
     n_thin, n_thick = plume_select(k, geo, 0.0, 0.0, -1.0, thin_i, thick_i)
     plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack)
     out[:] = 0.0

@@ -45,12 +45,13 @@ from autonomy.belief.gaussian_plume import (
     K_THICK_C,
     K_THICK_Q,
     K_THIN_C,
+    K_THIN_EX,
     PlumeKernel,
     as_theta,
+    plume_dense,
     plume_evaluate,
     plume_prepare,
     plume_select,
-    plume_thick_dense,
 )
 from autonomy.config import LIKELIHOODS, SearchParams
 
@@ -175,19 +176,16 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
         lin, quad = z / ((1.0 - pm) * sigma * sigma), 1.0 / (2.0 * (1.0 - pm) * (1.0 - pm) * sigma * sigma)
     else:
         lin, quad = z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
-    plume_prepare(x, y, cos_d, sin_d, k, geo)
-    n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
+    n_keep = plume_prepare(x, y, cos_d, sin_d, k, geo, lin, quad, DELTA_SKIP)
     shift = state[S_SHIFT]
-    if not censored and n_thin + n_thick > DENSE_FRACTION * n:
-        # most particles see the reading: thick plumes and the weights densely, the same numbers
-        plume_evaluate(n_thin, 0, thin_i, thick_i, k, geo, img_d2, coef, pack)
+    if not censored and n_keep > DENSE_FRACTION * n:
+        # most particles see the reading: the model and the weights densely, the same numbers
         c = pack[K_THICK_C]
-        plume_thick_dense(k, geo, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], c)
-        for t in range(n_thin):
-            c[thin_i[t]] = pack[K_THIN_C, t]
+        plume_dense(k, geo, img_d2, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], pack[K_THIN_EX], c)
         _gains(c, n, z, mode, par)
         _apply_gains_dense(c, shift, logw, w, llh)
     else:
+        n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
         plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack)
         for ids, c, count in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
             _gains(c, count, z, mode, par)
@@ -195,7 +193,7 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
     weight_sums(w, state)
     if not _REBASE_LOW <= state[S_SUM_W] <= _REBASE_HIGH:
         rebase(logw, w, state)
-    return n_thin + n_thick
+    return n_keep
 
 
 @njit(cache=True, error_model="numpy")
