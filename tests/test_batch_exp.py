@@ -1,10 +1,12 @@
-"""exp_batch: the vectorisable exp against numpy's, including its edges."""
+"""exp_batch / exp_inline: the vectorisable exp against numpy's, including its edges."""
 
 from __future__ import annotations
 
+from decimal import Decimal, localcontext
+
 import numpy as np
 
-from autonomy.belief.batch_exp import EXP_FLUSH, exp_batch
+from autonomy.belief.batch_exp import EXP_FLUSH, EXP_POLY, exp_batch
 
 
 def _exp(x: np.ndarray) -> np.ndarray:
@@ -13,18 +15,34 @@ def _exp(x: np.ndarray) -> np.ndarray:
     return out
 
 
-def test_matches_numpy_within_two_ulp():
+def test_matches_numpy_within_one_ulp_over_the_whole_range():
     rng = np.random.default_rng(0)
-    x = np.concatenate([np.linspace(EXP_FLUSH + 1e-9, 709.78, 200_001), rng.uniform(-40.0, 0.0, 100_000),
-                        rng.uniform(-1e-6, 1e-6, 1000), [0.0, -0.0, 1.0, -1.0, np.log(2.0)]])
+    x = np.concatenate([np.linspace(EXP_FLUSH + 1e-9, 709.78, 2_000_001), rng.uniform(-40.0, 0.0, 500_000),
+                        rng.uniform(EXP_FLUSH, 0.0, 500_000), rng.uniform(-1e-6, 1e-6, 1000),
+                        [0.0, -0.0, 1.0, -1.0, np.log(2.0), -np.log(2.0) / 2, np.log(2.0) / 2]])
     got, ref = _exp(x), np.exp(x)
-    assert np.max(np.abs(got - ref) / ref) <= 2 * np.finfo(float).eps
+    assert np.max(np.abs(got - ref) / ref) <= np.finfo(float).eps  # 2.2e-16, well inside 1e-15
+
+
+def test_polynomial_is_exp_to_double_precision_on_the_reduced_range():
+    # in exact (50-digit) arithmetic, so that only the coefficients are judged, not the rounding
+    with localcontext() as ctx:
+        ctx.prec = 50
+        half_ln2 = Decimal(2).ln() / 2
+        worst = Decimal(0)
+        for j in range(801):
+            r = -half_ln2 + 2 * half_ln2 * j / 800
+            p = Decimal(0)
+            for c in reversed(EXP_POLY):
+                p = p * r + Decimal(c)
+            worst = max(worst, abs(p / r.exp() - 1))
+    assert worst < Decimal("2e-17")  # a tenth of an ulp
 
 
 def test_flushes_below_the_floor_and_overflows_to_inf():
-    got = _exp(np.array([EXP_FLUSH, EXP_FLUSH - 1.0, -1e300, -np.inf, 709.79, 800.0, 1e300, np.inf]))
-    assert np.array_equal(got[:4], np.zeros(4))
-    assert np.all(np.isinf(got[4:])) and np.all(got[4:] > 0)
+    got = _exp(np.array([EXP_FLUSH, EXP_FLUSH - 1.0, -745.0, -1e300, -np.inf, np.nan, 709.79, 800.0, 1e300, np.inf]))
+    assert np.array_equal(got[:6], np.zeros(6))
+    assert np.all(np.isinf(got[6:])) and np.all(got[6:] > 0)
 
 
 def test_only_the_first_n_are_touched():

@@ -9,7 +9,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from autonomy.belief.gaussian_plume import concentration, concentration_reference, geometry_tables
+from autonomy.belief.gaussian_plume import (
+    K_THICK_C,
+    K_THIN_C,
+    PlumeKernel,
+    concentration,
+    concentration_reference,
+    geometry_tables,
+    plume_dense,
+    plume_evaluate,
+    plume_prepare,
+    plume_select,
+)
 
 PRIOR = ((50.0, 200.0), (-15.0, 15.0), (0.01, 1000.0), (0.001, 0.2), (0.001, 0.2))
 
@@ -158,3 +169,30 @@ def test_kernel_matches_reference_anywhere(depth, z_frac, h_frac, u, u_d, a, c, 
     got, ref = both(x, y, theta, flow_speed_mps=u, flow_direction_rad=u_d, water_depth_m=depth,
                     sensor_depth_m=z_frac * depth, source_depth_m=h_frac * depth)
     np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-200)
+
+
+@pytest.mark.parametrize(("depth", "z", "h"), GEOMETRIES)
+def test_dense_kernel_is_the_selected_kernel_bit_for_bit(depth, z, h):
+    n = 3000
+    kernel = PlumeKernel(n, flow_speed_mps=1.3, flow_direction_rad=math.pi, water_depth_m=depth, sensor_depth_m=z,
+                         source_depth_m=h)
+    theta = prior_sample(n, seed=2)
+    theta[::2, 4] = 2e-4  # slow vertical mixing: thin plumes far downstream, in every geometry
+    kernel.set_particles(np.ascontiguousarray(theta.T))
+    dense, scratch = np.empty(n), np.empty((2, n))
+    kinds = set()
+    for x, y in [(60.0, 0.0), (100.0, 5.0), (140.0, -3.0), (199.0, 14.0)]:
+        for lin, quad, threshold in [(0.0, 0.0, -1.0), (0.05, 0.005, 1e-12)]:
+            n_keep = plume_prepare(x, y, kernel.cos_d, kernel.sin_d, kernel.k, kernel.geo, lin, quad, threshold)
+            n_thin, n_thick = plume_select(kernel.k, kernel.geo, lin, quad, threshold, kernel.thin_i, kernel.thick_i)
+            assert n_keep == n_thin + n_thick
+            kinds.update(["thin"] * (n_thin > 100) + ["thick"] * (n_thick > 100) + ["unseen"] * (n_keep < n - 100))
+            plume_evaluate(n_thin, n_thick, kernel.thin_i, kernel.thick_i, kernel.k, kernel.geo, kernel.img_d2,
+                           kernel.coef, kernel.pack)
+            selected = np.zeros(n)
+            selected[kernel.thin_i[:n_thin]] = kernel.pack[K_THIN_C, :n_thin]
+            selected[kernel.thick_i[:n_thick]] = kernel.pack[K_THICK_C, :n_thick]
+            plume_dense(kernel.k, kernel.geo, kernel.img_d2, kernel.coef, lin, quad, threshold, scratch[0],
+                        scratch[1], dense)
+            assert np.array_equal(dense, selected)
+    assert kinds == {"thin", "thick", "unseen"}
