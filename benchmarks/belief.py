@@ -11,7 +11,9 @@ geometry (water 3 m deep, sensor and assumed source at 0.5 m, flow 1 m/s towards
   particle is evaluated at every reading.
 
 Each stream is run ``--repeats`` times from the same seed; the best mean and the spread of the means
-are printed (the machine is shared: timings are noisy). Run: ``python -m benchmarks.belief``.
+are printed (the machine is shared: timings are noisy), then whether every stream meets issue #5's
+target of ``TARGET_US`` per update. Run: ``taskset -c 1 python -m benchmarks.belief`` (the script
+pins itself to the first core it may use).
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 GEO = dict(water_depth_m=3.0, sensor_depth_m=0.5, source_depth_m=0.5)
 FLOW = dict(flow_speed_mps=1.0, flow_direction_rad=math.pi)
 PAPER_S_PER_MISSION, PAPER_DECISIONS = 3.42, 16  # Orange Pi 3, field trials (paper, section 5.2)
+TARGET_US = 50.0  # issue #5: microseconds per update, N = 5000, one core
 
 
 def readings(path: np.ndarray, q_gps: float) -> np.ndarray:
@@ -93,11 +96,13 @@ def main() -> None:
     print(f"belief benchmark: N = {n}, one core, best of {args.repeats}")
     mean_100 = report("zigzag Q=100", lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO),
                       path, z100, args.repeats)
-    report("zigzag Q=20", lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z20, args.repeats)
+    mean_20 = report("zigzag Q=20", lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z20,
+                     args.repeats)
     near = np.column_stack([np.linspace(126.0, 135.0, 400), 2.0 + np.sin(np.arange(400) / 7.0)])
     z_near = np.array([float(converged(1).predict(x, y, np.array([141.0, 2.0, 100.0, 0.05, 0.02]))[0])
                        for x, y in near])
-    report("worst case", lambda: converged(n), near, z_near, args.repeats)
+    mean_worst = report("worst case", lambda: converged(n), near, z_near, args.repeats)
+    slowest = max(mean_100, mean_20, mean_worst)
 
     _, _, b = run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)
     x, y = path[-1]
@@ -114,6 +119,8 @@ def main() -> None:
     t = min(_timed(lambda: concentration_reference(100.0, 0.0, ref_b.particles, **FLOW, **GEO), 3)
             for _ in range(3))
     print(f"for scale: the numpy reference model alone takes {t:,.0f} us per reading")
+    verdict = "met" if slowest <= TARGET_US else "not met"
+    print(f"target {TARGET_US:.0f} us: {verdict} (worst stream {slowest:.1f} us)")
 
 
 def _timed(f: callable, k: int) -> float:

@@ -130,12 +130,25 @@ def _apply_gains(ids: np.ndarray, gains: np.ndarray, count: int, shift: float, l
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _apply_gains_dense(gains: np.ndarray, shift: float, logw: np.ndarray, w: np.ndarray, llh: np.ndarray) -> None:
-    """Add ``gains`` (0 where a particle is not updated) to every log-weight; refresh every weight."""
+def _apply_dense(c: np.ndarray, z: float, mode: int, par: np.ndarray, shift: float, logw: np.ndarray, w: np.ndarray,
+                 llh: np.ndarray) -> None:
+    """Add the gains of the concentrations ``c`` (0 where a particle is not updated) to every log-weight
+    and refresh every weight; the Gaussian gain in the same pass (the numbers of :func:`_gains`)."""
+    if mode == 0:
+        half_inv_var = 1.0 / (2.0 * par[P_SIGMA] * par[P_SIGMA])
+        for i in range(logw.shape[0]):
+            ct = c[i] if c[i] > FLUSH else 0.0
+            gain = ct * (2.0 * z - ct) * half_inv_var
+            lw = logw[i] + gain
+            logw[i] = lw
+            llh[i] += gain
+            w[i] = exp_inline(lw - shift)
+        return
+    _gains(c, logw.shape[0], z, mode, par)
     for i in range(logw.shape[0]):
-        lw = logw[i] + gains[i]
+        lw = logw[i] + c[i]
         logw[i] = lw
-        llh[i] += gains[i]
+        llh[i] += c[i]
         w[i] = exp_inline(lw - shift)
 
 
@@ -182,8 +195,7 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
         # most particles see the reading: the model and the weights densely, the same numbers
         c = pack[K_THICK_C]
         plume_dense(k, geo, img_d2, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], pack[K_THIN_EX], c)
-        _gains(c, n, z, mode, par)
-        _apply_gains_dense(c, shift, logw, w, llh)
+        _apply_dense(c, z, mode, par, shift, logw, w, llh)
     else:
         n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
         plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack)
@@ -330,6 +342,9 @@ class ParticleBelief:
         self._theta_new = np.empty((5, n))
         self._llh_new = np.empty(n)
         self._sd = np.empty(5)
+        p = self._plume  # the arrays are only ever changed in place: their tuple is built once
+        self._update_args = (par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo, p.pack, p.thin_i, p.thick_i,
+                             self._logw, self._w, self._llh, self._state)
         self.n_updates = 0
         self.n_rejected = 0
         self.n_resamples = 0
@@ -414,10 +429,7 @@ class ParticleBelief:
         x, y = float(x_m), float(y_m)
         if not (math.isfinite(x) and math.isfinite(y)):
             raise ValueError(f"update: agent position must be finite, got ({x_m!r}, {y_m!r})")
-        p = self._plume
-        self.n_seen_last = likelihood_update(x, y, z, self._par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo,
-                                             p.pack, p.thin_i, p.thick_i, self._logw, self._w, self._llh,
-                                             self._state)
+        self.n_seen_last = likelihood_update(x, y, z, *self._update_args)
         self.n_updates += 1
         state = self._state
         if state[S_SUM_W] * state[S_SUM_W] < self._ess_min * state[S_SUM_W2]:
