@@ -21,14 +21,17 @@ when the plume is thin (few images matter), and its Poisson-dual cosine series w
 
 (``F -> 1`` is the well-mixed, depth-averaged plume). The numba kernel switches at
 ``sigma_z = SWITCH_SIGMA_FRACTION * H`` and sums a fixed number of terms in each branch, so that its
-loops vectorise, with :func:`autonomy.belief.batch_exp.exp_batch` for every ``exp``: ``exp(-E)`` of the
-crosswind term for every particle, then one more per thick plume (``q``) and ``len(img_d2)`` (2-4, one
-fewer when sensor and source are at the same depth) per thin one. The numpy reference
-:func:`concentration_reference` sums the images by brute force and is the oracle.
+loops vectorise, with :func:`autonomy.belief.batch_exp.exp_inline` for every ``exp``: ``exp(-E)`` of the
+crosswind term for every particle, then one more per thick plume (``q``, then the 15-term series in 30
+multiply-adds) and ``len(img_d2)`` (2-4, one fewer when sensor and source are at the same depth) per
+thin one. :func:`plume_select` + :func:`plume_evaluate` pay this for the selected particles only;
+:func:`plume_dense`, for updates that most particles see, evaluates both branches for every particle
+without gathers (the first exp shared: ``q`` or the first image), to the same numbers bit for bit. The
+numpy reference :func:`concentration_reference` sums the images by brute force and is the oracle.
 
-numba caches each kernel with its own file only: after editing this module, delete the ``*.nbi`` and
-``*.nbc`` files in ``__pycache__`` (``make clean``) so that the kernels of ``particle_filter`` that call
-these are rebuilt too.
+numba caches each kernel with its own file only: after editing this module or ``batch_exp`` (whose
+``exp_inline`` is inlined into the callers), delete the ``*.nbi`` and ``*.nbc`` files in ``__pycache__``
+(``make clean``) so that the kernels that call them are rebuilt too.
 """
 
 from __future__ import annotations
