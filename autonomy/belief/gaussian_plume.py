@@ -307,9 +307,9 @@ def plume_dense(k: np.ndarray, geo: np.ndarray, img_d2: np.ndarray, coef: np.nda
     for i in range(n):
         kza = kz[i] * inv_a[i]
         thin_arg = -e[i] - kza * d2_first
-        v[i] = exp_inline(-gq[i] * a[i] if a[i] > asw[i] else thin_arg)
-    for i in range(n):
-        acc[i] = (ex[i] if s0 == 1 else 0.0) + v[i]
+        vi = exp_inline(-gq[i] * a[i] if a[i] > asw[i] else thin_arg)
+        v[i] = vi
+        acc[i] = (ex[i] if s0 == 1 else 0.0) + vi
     for s in range(s0 + 1, img_d2.shape[0]):
         d2 = img_d2[s]
         for i in range(n):
