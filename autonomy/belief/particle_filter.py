@@ -39,18 +39,19 @@ import math
 import numpy as np
 from numba import njit
 
-from autonomy.belief.batch_exp import exp_batch
+from autonomy.belief.batch_exp import exp_batch, exp_inline
 from autonomy.belief.gaussian_plume import (
     FLUSH,
     K_THICK_C,
     K_THICK_Q,
     K_THIN_C,
+    K_THIN_EX,
     PlumeKernel,
     as_theta,
+    plume_dense,
     plume_evaluate,
     plume_prepare,
     plume_select,
-    plume_thick_dense,
 )
 from autonomy.config import LIKELIHOODS, SearchParams
 
@@ -81,16 +82,13 @@ def weight_sums(w: np.ndarray, state: np.ndarray) -> None:
     state[S_SUM_W2] = s2
 
 
-@njit(cache=True, error_model="numpy")
-def rebase(logw: np.ndarray, w: np.ndarray, state: np.ndarray, xs: np.ndarray, bits: np.ndarray) -> None:
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def rebase(logw: np.ndarray, w: np.ndarray, state: np.ndarray) -> None:
     """Recompute every linear weight ``exp(logw - shift)`` with ``shift`` the largest log-weight."""
-    n = logw.shape[0]
     shift = logw.max()
     state[S_SHIFT] = shift
-    for i in range(n):
-        xs[i] = logw[i] - shift
-    exp_batch(xs, n, bits)
-    w[:] = xs[:n]
+    for i in range(logw.shape[0]):
+        w[i] = exp_inline(logw[i] - shift)
     weight_sums(w, state)
 
 
@@ -117,30 +115,41 @@ def intermittent_gain(c: float, z: float, par: np.ndarray) -> float:
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _apply_gains(ids: np.ndarray, gains: np.ndarray, count: int, shift: float, logw: np.ndarray, w: np.ndarray,
-                 llh: np.ndarray, xs: np.ndarray, bits: np.ndarray) -> None:
-    """Add ``gains[:count]`` to the log-weights of particles ``ids[:count]``; refresh their weights."""
+                 llh: np.ndarray) -> None:
+    """Add ``gains[:count]`` to the log-weights of particles ``ids[:count]``; refresh their weights.
+    ``gains`` is overwritten (the exponentials are taken in a contiguous, vectorised pass)."""
     for t in range(count):
         i = ids[t]
         lw = logw[i] + gains[t]
         logw[i] = lw
         llh[i] += gains[t]
-        xs[t] = lw - shift
-    exp_batch(xs, count, bits)
+        gains[t] = lw - shift
+    exp_batch(gains, count)
     for t in range(count):
-        w[ids[t]] = xs[t]
+        w[ids[t]] = gains[t]
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _apply_gains_dense(gains: np.ndarray, shift: float, logw: np.ndarray, w: np.ndarray, llh: np.ndarray,
-                       xs: np.ndarray, bits: np.ndarray) -> None:
-    """Add ``gains`` (0 where a particle is not updated) to every log-weight; refresh every weight."""
-    n = logw.shape[0]
-    for i in range(n):
-        logw[i] += gains[i]
-        llh[i] += gains[i]
-        xs[i] = logw[i] - shift
-    exp_batch(xs, n, bits)
-    w[:] = xs[:n]
+def _apply_dense(c: np.ndarray, z: float, mode: int, par: np.ndarray, shift: float, logw: np.ndarray, w: np.ndarray,
+                 llh: np.ndarray) -> None:
+    """Add the gains of the concentrations ``c`` (0 where a particle is not updated) to every log-weight
+    and refresh every weight; the Gaussian gain in the same pass (the numbers of :func:`_gains`)."""
+    if mode == 0:
+        half_inv_var = 1.0 / (2.0 * par[P_SIGMA] * par[P_SIGMA])
+        for i in range(logw.shape[0]):
+            ct = c[i] if c[i] > FLUSH else 0.0
+            gain = ct * (2.0 * z - ct) * half_inv_var
+            lw = logw[i] + gain
+            logw[i] = lw
+            llh[i] += gain
+            w[i] = exp_inline(lw - shift)
+        return
+    _gains(c, logw.shape[0], z, mode, par)
+    for i in range(logw.shape[0]):
+        lw = logw[i] + c[i]
+        logw[i] = lw
+        llh[i] += c[i]
+        w[i] = exp_inline(lw - shift)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -163,8 +172,7 @@ def _gains(c: np.ndarray, count: int, z: float, mode: int, par: np.ndarray) -> N
 @njit(cache=True, error_model="numpy")
 def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: float, sin_d: float, k: np.ndarray,
                       img_d2: np.ndarray, coef: np.ndarray, geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray,
-                      thick_i: np.ndarray, xs: np.ndarray, bits: np.ndarray, logw: np.ndarray, w: np.ndarray,
-                      llh: np.ndarray, state: np.ndarray) -> int:
+                      thick_i: np.ndarray, logw: np.ndarray, w: np.ndarray, llh: np.ndarray, state: np.ndarray) -> int:
     """Apply one reading ``z`` taken at ``(x, y)`` and refresh the weight sums; returns how many particles
     could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s."""
     n = logw.shape[0]
@@ -181,27 +189,23 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
         lin, quad = z / ((1.0 - pm) * sigma * sigma), 1.0 / (2.0 * (1.0 - pm) * (1.0 - pm) * sigma * sigma)
     else:
         lin, quad = z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
-    plume_prepare(x, y, cos_d, sin_d, k, geo, bits)
-    n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
+    n_keep = plume_prepare(x, y, cos_d, sin_d, k, geo, lin, quad, DELTA_SKIP)
     shift = state[S_SHIFT]
-    if not censored and n_thin + n_thick > DENSE_FRACTION * n:
-        # most particles see the reading: thick plumes and the weights densely, the same numbers
-        plume_evaluate(n_thin, 0, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
+    if not censored and n_keep > DENSE_FRACTION * n:
+        # most particles see the reading: the model and the weights densely, the same numbers
         c = pack[K_THICK_C]
-        plume_thick_dense(k, geo, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], c, bits)
-        for t in range(n_thin):
-            c[thin_i[t]] = pack[K_THIN_C, t]
-        _gains(c, n, z, mode, par)
-        _apply_gains_dense(c, shift, logw, w, llh, xs, bits)
+        plume_dense(k, geo, img_d2, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], pack[K_THIN_EX], c)
+        _apply_dense(c, z, mode, par, shift, logw, w, llh)
     else:
-        plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack, xs, bits)
+        n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
+        plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack)
         for ids, c, count in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
             _gains(c, count, z, mode, par)
-            _apply_gains(ids, c, count, shift, logw, w, llh, xs, bits)
+            _apply_gains(ids, c, count, shift, logw, w, llh)
     weight_sums(w, state)
     if not _REBASE_LOW <= state[S_SUM_W] <= _REBASE_HIGH:
-        rebase(logw, w, state, xs, bits)
-    return n_thin + n_thick
+        rebase(logw, w, state)
+    return n_keep
 
 
 @njit(cache=True, error_model="numpy")
@@ -338,6 +342,9 @@ class ParticleBelief:
         self._theta_new = np.empty((5, n))
         self._llh_new = np.empty(n)
         self._sd = np.empty(5)
+        p = self._plume  # the arrays are only ever changed in place: their tuple is built once
+        self._update_args = (par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo, p.pack, p.thin_i, p.thick_i,
+                             self._logw, self._w, self._llh, self._state)
         self.n_updates = 0
         self.n_rejected = 0
         self.n_resamples = 0
@@ -408,7 +415,7 @@ class ParticleBelief:
         with np.errstate(divide="ignore"):
             self._logw[:] = np.log(w / w.max())
         self._llh[:] = 0.0
-        rebase(self._logw, self._w, self._state, self._plume.xs, self._plume.bits)
+        rebase(self._logw, self._w, self._state)
 
     # ------------------------------------------------------------------ update
 
@@ -422,10 +429,7 @@ class ParticleBelief:
         x, y = float(x_m), float(y_m)
         if not (math.isfinite(x) and math.isfinite(y)):
             raise ValueError(f"update: agent position must be finite, got ({x_m!r}, {y_m!r})")
-        p = self._plume
-        self.n_seen_last = likelihood_update(x, y, z, self._par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo,
-                                             p.pack, p.thin_i, p.thick_i, p.xs, p.bits, self._logw, self._w,
-                                             self._llh, self._state)
+        self.n_seen_last = likelihood_update(x, y, z, *self._update_args)
         self.n_updates += 1
         state = self._state
         if state[S_SUM_W] * state[S_SUM_W] < self._ess_min * state[S_SUM_W2]:
