@@ -5,7 +5,7 @@
 
 Prints, per (scenario, strategy), the success rate, mean travelled distance, search time, distance
 ratio, decisions, switches and the outcomes; runs on two worker processes (OSL_WORKERS to change;
-OSL_STRATEGY="contact_hold_s=2" overrides strategy parameters) (EpisodeSeed(0, k, run), k the scenario's place in
+OSL_STRATEGY="contact_hold_s=2" and OSL_SEARCH="likelihood=censored" override strategy and search parameters) (EpisodeSeed(0, k, run), k the scenario's place in
 s1, s2, s3, mondego, whichever are listed).
 """
 
@@ -30,16 +30,24 @@ KEYS = ("success", "outcome", "travelled_distance_m", "search_time_s", "distance
         "decisions", "behaviour_switches")
 
 
-def overrides() -> dict[str, float]:
-    """Strategy parameters to change, from OSL_STRATEGY="name=value,name=value"."""
-    pairs = [p.split("=") for p in os.environ.get("OSL_STRATEGY", "").split(",") if p]
-    return {k.strip(): float(v) for k, v in pairs}
+def overrides(variable: str) -> dict[str, float | str]:
+    """Parameters to change, from e.g. OSL_STRATEGY="name=value,name=value" (numbers, or words)."""
+    pairs = [p.split("=") for p in os.environ.get(variable, "").split(",") if p]
+    return {k.strip(): _value(v.strip()) for k, v in pairs}
+
+
+def _value(text: str) -> float | str:
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def one(job: tuple[str, int, str, int]) -> dict:
     name, index, strategy, run = job
     scenario = load_scenario(name)
-    scenario = replace(scenario, strategy=replace(scenario.strategy, **overrides()))
+    scenario = replace(scenario, strategy=replace(scenario.strategy, **overrides("OSL_STRATEGY")),
+                       search=replace(scenario.search, **overrides("OSL_SEARCH")))
     m = simulate(scenario, strategy, EpisodeSeed(0, index, run), "kinematic").measures
     return {"scenario": name, "strategy": strategy, "run": run, **{k: m[k] for k in KEYS}}
 
