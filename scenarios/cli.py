@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 from rich.console import Console
 from rich.table import Table
 
-from scenarios import catalog, mission_app, plume_plot, run_app, sitl_app, tree_picture
+from scenarios import catalog, compare, mission_app, plume_plot, run_app, sitl_app, tree_picture
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -66,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     sitl_app.add_parser(sub)
     run_app.add_parsers(sub)
     mission_app.add_parsers(sub)
+    compare.add_parser(sub)
     tree_picture.add_parser(sub)
     return parser
 

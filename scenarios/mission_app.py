@@ -164,7 +164,10 @@ def _free_udp_port() -> int:
 
 def demo_main(args: argparse.Namespace) -> int:
     """Start ``osl sitl`` on a scenario, run ``osl mission`` against it, stop the SITL; with
-    ``--missions N``, N such missions (seeds seed..seed+N-1) and the paper's Table 3 over them."""
+    ``--missions N``, N such missions (seeds seed..seed+N-1) and the paper's Table 3 over them;
+    with ``--compare``, each mission's in-process dynamic episode and ``compare.md``."""
+    from scenarios import compare
+
     out = Path(args.log)
     codes, measures = [], []
     for k in range(args.missions):
@@ -174,10 +177,19 @@ def demo_main(args: argparse.Namespace) -> int:
         path = folder / "mission" / "measures.json"
         if path.exists():
             measures.append(json.loads(path.read_text()))
+        if args.compare:
+            Console(stderr=True).print(f"the same seed {seed} in-process (dynamic mode) ...")
+            compare.run_dynamic(catalog.load_scenario(args.scenario, args.scenario_dir), args.strategy, seed,
+                                folder / "dynamic")
     if args.missions > 1:
         table = table3(measures)
         (out / "table3.md").write_text(table + "\n")
         print(table)
+    if args.compare:
+        try:
+            print(compare.write_comparison(out))
+        except FileNotFoundError as exc:  # no mission left measures to compare
+            print(f"osl demo: error: {exc}", file=sys.stderr)
     return max(codes)
 
 
@@ -273,5 +285,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     demo.add_argument("--seed", type=int, default=0, help="seed of the first mission (plume, sensor, belief)")
     demo.add_argument("--missions", type=int, default=1,
                       help="run this many missions (seeds seed, seed+1, ...) and print Table 3 over them")
+    demo.add_argument("--compare", action="store_true",
+                      help="also run each seed in-process (dynamic mode) and write compare.md (see osl compare)")
     demo.add_argument("--log", default="runs/demo")
     demo.set_defaults(handler=demo_main)

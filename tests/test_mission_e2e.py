@@ -88,8 +88,13 @@ def _tlog_messages(path: Path) -> list:
     return messages
 
 
-@pytest.mark.parametrize(("scenario", "strategy", "seed"), [("mondego", "silkworm", 1), ("s1", "silkworm", 2)])
-def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed):
+def _closest_approach_m(xy: list[tuple[float, float]], s: catalog.Scenario) -> float:
+    return min(math.hypot(x - s.source.x_m, y - s.source.y_m) for x, y in xy)
+
+
+@pytest.mark.parametrize(("scenario", "strategy", "seed", "in_process"),
+                         [("mondego", "silkworm", 1, True), ("s1", "silkworm", 2, False)])
+def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed, in_process):
     s = catalog.load_scenario(scenario)
     sitl = sitl_factory(scenario, seed)
     mission_dir = tmp_path / "mission"
@@ -111,11 +116,10 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     # ground truth: the hull (0.8 m long) never enters the exclusion circle
     with (sitl.log / "truth.csv").open() as f:
         rows = list(csv.DictReader(f))
-    armed = [r for r in rows if r["armed"] == "1"]
+    armed = [(float(r["x_m"]), float(r["y_m"])) for r in rows if r["armed"] == "1"]
     assert armed
-    closest = min(math.hypot(float(r["x_m"]) - s.source.x_m, float(r["y_m"]) - s.source.y_m) for r in armed)
     if s.source.exclusion_radius_m > 0:
-        assert closest > s.source.exclusion_radius_m + 0.4
+        assert _closest_approach_m(armed, s) > s.source.exclusion_radius_m + 0.4
 
     # the .tlog on the wire agrees with the mission's own log
     messages = _tlog_messages(sitl.log / "sitl.tlog")
@@ -132,6 +136,22 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     e, n, _ = pymap3d.geodetic2enu(positions[-1].lat / 1e7, positions[-1].lon / 1e7, s.origin.alt_m,
                                    s.origin.lat_deg, s.origin.lon_deg, s.origin.alt_m)
     assert math.dist((e, n), (float(last["x_m"]), float(last["y_m"]))) < 3.0  # holding after the mission
+
+    if in_process:  # the same seed in-process (dynamic mode): the same ending, and the comparison table
+        from scenarios.compare import run_dynamic, write_comparison
+
+        episode = run_dynamic(s, strategy, seed, tmp_path / "dynamic")
+        d = episode.measures
+        assert d["success"], d
+        assert m["localisation_error_m"] < 5.0 and d["localisation_error_m"] < 5.0
+        # trajectory samples <= 1 m apart: a chord between two of them outside radius + 0.4 m dips
+        # < 0.1 m further in
+        hull = [(x, y) for _, x, y in episode.trajectory]
+        assert max(math.dist(a, b) for a, b in zip(hull, hull[1:], strict=False)) < 1.0
+        assert _closest_approach_m(hull, s) > s.source.exclusion_radius_m + 0.4
+        text = write_comparison(tmp_path)
+        assert text.startswith(f"### mission: {s.id} · {strategy} · seed {seed}")
+        assert "| Localisation error (m) |" in text and "### Means over 1 mission" in text
 
 
 def test_mission_reports_an_absent_autopilot(tmp_path):
