@@ -117,7 +117,9 @@ class EzoConductivitySensor:
         discarding = False  # after an over-long run: drop everything up to the next CR
         while not self._stop.is_set():
             try:
-                chunk = self._port.read(256)
+                # what is waiting, or block for one byte: a fixed-size read would wait for the timeout
+                # and hand over the lines of a whole 0.1 s of wall time at once, stamped alike
+                chunk = self._port.read(max(1, self._port.in_waiting))
             except (serial.SerialException, OSError):
                 if self._stop.is_set():
                     return

@@ -74,7 +74,7 @@ def run_mission(vehicle: Any, sensor: ConductivitySensor, strategy: str, search:
     except KeyboardInterrupt:
         outcome = "interrupted"
     finally:
-        here = routed.goal if outcome == "reached_exclusion" else log.position_m
+        here = routed.zone_goal if outcome == "reached_exclusion" else log.position_m
         mission.stop()
         try:
             vehicle.hold()

@@ -3,7 +3,9 @@
 Wraps any :class:`autonomy.ports.Vehicle`: ``goto`` plans a route with
 :func:`autonomy.exclusion.plan_route` and feeds its waypoints to the inner vehicle one after
 another as each is reached. A goal inside the zone ends at the zone's boundary, and arriving
-there sets :attr:`RoutedVehicle.reached_zone` (in the field trials: the source is found).
+there sets :attr:`RoutedVehicle.reached_zone` (in the field trials: the source is found) and keeps
+that goal as :attr:`RoutedVehicle.zone_goal` (later gotos, e.g. the tree's next decision in the same
+tick, do not change it).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ class RoutedVehicle:
         self.goal: tuple[float, float] | None = None  # the goal as requested (may lie inside the zone)
         self._leg = 0
         self.reached_zone = False
+        self.zone_goal: tuple[float, float] | None = None  # the goal inside the zone, once reached
 
     @property
     def time_s(self) -> float:
@@ -46,8 +49,8 @@ class RoutedVehicle:
             self._leg += 1
             self.inner.goto(*self.route.waypoints[self._leg])
             return False
-        if self.route.goal_in_zone:
-            self.reached_zone = True
+        if self.route.goal_in_zone and not self.reached_zone:
+            self.reached_zone, self.zone_goal = True, self.goal
         return True
 
     def hold(self) -> None:

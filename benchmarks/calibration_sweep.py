@@ -4,9 +4,10 @@
     e.g. python -m benchmarks.calibration_sweep 8 s1,s2,s3 hybrid,fast_cognitive /tmp/base.json
 
 Prints, per (scenario, strategy), the success rate, mean travelled distance, search time, distance
-ratio, decisions, switches and the outcomes; runs on two worker processes (OSL_WORKERS to change;
-OSL_STRATEGY="contact_hold_s=2" and OSL_SEARCH="likelihood=censored" override strategy and search parameters) (EpisodeSeed(0, k, run), k the scenario's place in
-s1, s2, s3, mondego, whichever are listed).
+ratio, decisions, switches and the outcomes (EpisodeSeed(0, k, run), k the scenario's place in s1, s2,
+s3, mondego, whichever are listed). Two worker processes (OSL_WORKERS to change);
+OSL_STRATEGY="contact_hold_s=2" and OSL_SEARCH="likelihood=censored,sigma_m_gpm3=1" override strategy
+and search parameters.
 """
 
 from __future__ import annotations

@@ -183,7 +183,7 @@ def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "
         log.observe(world.time_s, x, y, sample)
         outcome = end_of_search(status, vehicle, log, source_xy=source, pass_radius_m=scenario.source.radius_m,
                                 time_cap_s=scenario.caps.time_s, distance_cap_m=scenario.caps.distance_m)
-    here = vehicle.goal if outcome == "reached_exclusion" else (x, y)  # the goal inside the circle
+    here = vehicle.zone_goal if outcome == "reached_exclusion" else (x, y)  # the goal inside the circle
     mission.stop()
     estimate, uncertainty = final_estimate(outcome, mission, belief, here)
     success = judge(outcome, estimate, source, scenario.success_radius_m)

@@ -11,7 +11,7 @@ import pytest
 
 from scenarios import catalog
 from scenarios.cli import main
-from scenarios.episode import run_episode, simulate
+from scenarios.episode import ROUTING_MARGIN_M, run_episode, simulate
 from scenarios.seeding import EpisodeSeed
 
 TIMING = ("computation_time_s", "search_time_s", "compute_per_decision_ms")
@@ -87,3 +87,13 @@ def test_osl_run_prints_measures_and_draws(tmp_path, capsys):
     measures = json.loads(capsys.readouterr().out)
     assert measures["outcome"] in ("reached_exclusion", "time_cap", "distance_cap", "tree_failed")
     assert png.stat().st_size > 20_000
+
+
+@pytest.mark.parametrize("run", [3, 5])
+def test_reaching_the_exclusion_circle_reports_the_goal_that_was_inside_it(run):
+    # The tree decides again in the tick the boat reaches the circle; the estimate is the goal that
+    # was inside the circle (within its radius plus the routing margin), not that next decision.
+    s = catalog.load_scenario("mondego")
+    m = simulate(s, "hybrid", EpisodeSeed(0, 3, run), "kinematic").measures
+    assert m["outcome"] == "reached_exclusion"
+    assert m["localisation_error_m"] <= s.source.exclusion_radius_m + ROUTING_MARGIN_M

@@ -115,3 +115,44 @@ def test_socket_url():
 def test_bad_url_names_it():
     with pytest.raises(ConnectionError, match="/dev/does-not-exist"):
         EzoConductivitySensor("/dev/does-not-exist", clock=Clock(), baseline_uScm=0.0, uScm_per_gpm3=1.0).start()
+
+
+class _ScriptedPort:
+    """A pyserial-like port that hands out scripted bytes and records the sizes asked for."""
+
+    def __init__(self, chunks: list[bytes]) -> None:
+        self.pending = b"".join(chunks)
+        self.asked: list[int] = []
+        self.idle = threading.Event()
+
+    @property
+    def in_waiting(self) -> int:
+        return len(self.pending)
+
+    def read(self, size: int) -> bytes:
+        self.asked.append(size)
+        if not self.pending:
+            self.idle.set()
+            self.idle.wait(0.01)  # what a serial timeout would do, shortened
+            return b""
+        chunk, self.pending = self.pending[:size], self.pending[size:]
+        return chunk
+
+    def write(self, data: bytes) -> int:
+        return len(data)
+
+    def close(self) -> None:
+        pass
+
+
+def test_the_reader_takes_what_is_waiting_instead_of_waiting_for_a_full_buffer(monkeypatch):
+    # A fixed-size read blocks until its timeout whenever fewer bytes are waiting, so at 2 Hz and a
+    # 10x SITL two readings arrived together and were stamped alike (the mission saw one of them).
+    port = _ScriptedPort([b"46.0\r", b"47.0\r"])
+    monkeypatch.setattr("serial.serial_for_url", lambda *a, **k: port)
+    with EzoConductivitySensor("loop://", clock=Clock(), baseline_uScm=45.0, uScm_per_gpm3=1.0,
+                               configure=False) as s:
+        assert _wait(lambda: s.stats.readings == 2)
+        assert port.idle.wait(5.0)
+    assert port.asked[0] == len(b"46.0\r47.0\r")  # everything waiting, in one read
+    assert set(port.asked[1:]) == {1}  # then one byte at a time while nothing waits (returns on arrival)

@@ -73,7 +73,9 @@ def test_goal_inside_zone_is_reached_at_the_boundary():
     assert _drive(routed, inner)
     assert routed.reached_zone
     assert 2.0 < math.hypot(*inner.position_m()) < 3.6
-    assert routed.goal == (0.0, 0.0)
+    assert routed.goal == routed.zone_goal == (0.0, 0.0)
+    routed.goto(5.0, 5.0)  # the tree's next decision, in the same tick: the zone goal stays
+    assert routed.reached_zone and routed.zone_goal == (0.0, 0.0)
 
 
 def test_hold_drops_the_route():
