@@ -347,17 +347,22 @@ class AutopilotCore:
 
     # ------------------------------------------------------------------ arming and modes
 
+    def prearm_check(self) -> str | None:
+        """Why arming would be denied now (battery critical, hull inside an exclusion circle), or None."""
+        remaining = self._battery_remaining()
+        if remaining < self._params.battery_critical_threshold:
+            return f"battery critical: {remaining:.0%} remaining"
+        x, y, _ = self._pose()
+        for i, c in enumerate(self._fence):
+            if math.hypot(x - c.x_m, y - c.y_m) < c.radius_m:
+                return f"inside exclusion circle {i}"
+        return None
+
     def arm(self, force: bool = False) -> Ack:
         if self._armed:
             return Ack.accepted("already armed")
-        if not force:
-            remaining = self._battery_remaining()
-            if remaining < self._params.battery_critical_threshold:
-                return Ack.denied(f"battery critical: {remaining:.0%} remaining")
-            x, y, _ = self._pose()
-            for i, c in enumerate(self._fence):
-                if math.hypot(x - c.x_m, y - c.y_m) < c.radius_m:
-                    return Ack.denied(f"inside exclusion circle {i}")
+        if not force and (reason := self.prearm_check()) is not None:
+            return Ack.denied(reason)
         self._armed = True
         self._emit("armed", "armed" + (" (forced)" if force else ""))
         self._enter_hold("armed")

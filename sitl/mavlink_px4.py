@@ -443,7 +443,8 @@ class Px4Frontend:
             return ml.MAVLink_heartbeat_message(ml.MAV_TYPE_SURFACE_BOAT, ml.MAV_AUTOPILOT_PX4, base,
                                                 px4_custom_mode(st.mode), state, 3)
         if msg_id == ml.MAVLINK_MSG_ID_SYS_STATUS:
-            health = SENSORS if st.armed or self._armable(st) else SENSORS & ~ml.MAV_SYS_STATUS_PREARM_CHECK
+            armable = st.armed or self.ap.prearm_check() is None  # MAVSDK's is_armable
+            health = SENSORS if armable else SENSORS & ~ml.MAV_SYS_STATUS_PREARM_CHECK
             return ml.MAVLink_sys_status_message(
                 SENSORS, SENSORS, health, 250, _clamp_u16(st.battery_voltage_v * 1000),
                 _clamp_i16(st.battery_current_a * 100), _percent(st.battery_remaining), 0, 0, 0, 0, 0, 0)
@@ -498,13 +499,6 @@ class Px4Frontend:
         if max_n <= 0:
             return 0
         return int(min(100.0, 50.0 * (abs(st.thrust_left_n) + abs(st.thrust_right_n)) / max_n))
-
-    def _armable(self, st: Status) -> bool:
-        """The pre-arm checks of ``Autopilot.arm`` (battery above BAT_CRIT_THR, hull outside every
-        exclusion circle), for SYS_STATUS's PREARM_CHECK health bit (MAVSDK's ``is_armable``)."""
-        if st.battery_remaining < self._param("BAT_CRIT_THR", 0.0):
-            return False
-        return all(math.hypot(st.x_m - c.x_m, st.y_m - c.y_m) >= c.radius_m for c in self.ap.fence)
 
     # ----------------------------------------------------------------- dispatch
 

@@ -31,10 +31,12 @@ def test_arming_is_denied_with_a_reason():
     low = Autopilot(battery=BatteryParams(initial_soc=0.05))
     ack = low.arm()
     assert (ack.ok, ack.result) == (False, "denied") and "battery critical" in ack.reason
+    assert ack.reason == low.prearm_check()  # the same check feeds SYS_STATUS's pre-arm health bit
     assert low.arm(force=True).ok
     fenced = Autopilot()
+    assert fenced.prearm_check() is None
     fenced.upload_fence([FenceCircle(0.0, 0.0, 3.0)])
-    assert "inside exclusion circle 0" in fenced.arm().reason
+    assert "inside exclusion circle 0" in fenced.arm().reason == fenced.prearm_check()
 
 
 def test_moving_modes_need_arming_and_a_target():
