@@ -36,7 +36,8 @@ def test_arming_is_denied_with_a_reason():
     fenced = Autopilot()
     assert fenced.prearm_check() is None
     fenced.upload_fence([FenceCircle(0.0, 0.0, 3.0)])
-    assert "inside exclusion circle 0" in fenced.arm().reason == fenced.prearm_check()
+    reason = fenced.arm().reason
+    assert "inside exclusion circle 0" in reason and reason == fenced.prearm_check()
 
 
 def test_moving_modes_need_arming_and_a_target():
