@@ -1,19 +1,21 @@
 """Hybrid Fast-Cognitive (the paper's section 4): detection-triggered switching between the
-source-directed vector v_e (c_t >= tau_d) and the crossflow vector v_x (otherwise), both
-parameterised by the belief, with Plume Search, Memory Recovery and Source Declaration.
+source-directed vector v_e (in contact: c_t >= tau_d within the last ``contact_hold_s``) and the
+crossflow vector v_x (otherwise), both parameterised by the belief, with Plume Search, Memory
+Recovery and Source Declaration.
 
     ? Hybrid Fast-Cognitive
     ├── → Initial Plume Search          Sensing, Evaluating Odour State, Plume Not Found?, Zig-Zag Upflow
     └── ‖ Hybrid OSL                    the reactive branch: every child ticks every tick
         ├── Sensing
         ├── Evaluating Odour State
-        ├── ? Trigger Conditions        arrival, time budget spent, detection onset or loss
+        ├── ? Trigger Conditions        arrival, time budget spent, contact onset or loss
         │   ├── No Decision Due?
         │   └── → Deliberative          belief-derived parameters, then the behaviour
         └── Moving
 
-A change of detection state makes Trigger Conditions fire on the reading that shows it; the
-deliberative branch decides in the same tick and Moving sends the new goal at once.
+A change of contact makes Trigger Conditions fire on the reading that shows it (a detection after
+no contact, or the reading that finds the newest detection ``contact_hold_s`` old); the deliberative
+branch decides in the same tick and Moving sends the new goal at once.
 """
 
 from __future__ import annotations
