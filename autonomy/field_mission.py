@@ -17,7 +17,7 @@ from typing import Any
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.exclusion import ExclusionZone
 from autonomy.mission_log import MissionLog, end_of_search, final_estimate, judge, measures
-from autonomy.ports import ConductivitySensor
+from autonomy.ports import ConductivitySensor, Sample
 from autonomy.routing import RoutedVehicle
 from autonomy.strategies.mission import Mission
 
@@ -43,6 +43,11 @@ def _wait_for_clock(vehicle: Any, after_s: float, stale_after_wall_s: float, sto
     return True
 
 
+def _since(sample: Sample | None, start_s: float) -> Sample | None:
+    """The sample stamped on the mission clock (the log's), not the vehicle's."""
+    return None if sample is None else Sample(sample.time_s - start_s, sample.concentration_gpm3)
+
+
 def run_mission(vehicle: Any, sensor: ConductivitySensor, strategy: str, search: SearchParams,
                 strategy_params: StrategyParams, belief: Any, *, zone: ExclusionZone | None,
                 time_cap_s: float, distance_cap_m: float, source_xy: tuple[float, float] | None = None,
@@ -66,7 +71,7 @@ def run_mission(vehicle: Any, sensor: ConductivitySensor, strategy: str, search:
             next_tick += tick_period_s
             status = mission.tick()
             x, y = vehicle.position_m()
-            log.observe(vehicle.time_s - start_s, x, y, sensor.latest())
+            log.observe(vehicle.time_s - start_s, x, y, _since(sensor.latest(), start_s))
             if on_tick is not None:
                 on_tick(log, mission)
             outcome = end_of_search(status, routed, log, source_xy=source_xy, pass_radius_m=pass_radius_m,

@@ -11,7 +11,14 @@ Both use the same world as ``osl sitl`` (``sitl.world``: the Farrell plume and i
 conductivity probe with its lag, noise and quantisation) and the same autonomy code as a field
 mission (``autonomy.strategies.Mission`` over the ``Vehicle`` and ``ConductivitySensor``
 ports). The loop advances the world by one sensor period, hands the probe's reading to the
-sensor port, and ticks the behaviour tree; the mission clock is the world's sim time.
+sensor port, and ticks the behaviour tree; the mission clock is the world's sim time since the
+mission started (arming).
+
+``start_s`` lets the world run before the mission starts, as the SITL's does while MAVSDK
+connects, checks health, uploads the fence and arms (15-18 s of sim time at 10x): the river and
+the plume evolve, the disarmed boat lies moored at its start pose (no current, no thrust), and
+the probe is read once per sensor period as the SITL's EZO board streams from boot. The
+measures' times count from the mission start, as a SITL mission's do.
 
 Measures (paper, section 5): success (passed over the source, reached the exclusion circle
 around it with a goal inside, or declared it within the success radius); movement time (sim
@@ -23,6 +30,8 @@ uncertainty at the end; the decision counts of the paper's Table 3.
 
 from __future__ import annotations
 
+import math
+import numbers
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -54,14 +63,16 @@ MAX_DETECTIONS_KEPT = 2000
 class SimVehicle:
     """The ``Vehicle`` port over an in-process autopilot (or the kinematic agent)."""
 
-    def __init__(self, world: World, speed_mps: float) -> None:
+    def __init__(self, world: World, speed_mps: float, start_ticks: int = 0) -> None:
         self.world = world
         self.autopilot = world.autopilot
         self.speed_mps = speed_mps
+        self.start_ticks = start_ticks
 
     @property
     def time_s(self) -> float:
-        return self.world.time_s
+        """The mission clock: sim time since the mission started."""
+        return (self.world.ticks - self.start_ticks) * self.world.tick_s
 
     def position_m(self) -> tuple[float, float]:
         st = self.autopilot.status()
@@ -116,6 +127,7 @@ class Episode:
     world: World
     belief: Any = None
     extra: dict[str, Any] = field(default_factory=dict)
+    start_s: float = 0.0  # sim time of the world when the mission started (armed)
 
     def record(self) -> dict[str, Any]:
         """The campaign record: measures, trajectory and detections as plain lists."""
@@ -148,9 +160,33 @@ def make_belief(scenario: Scenario, rng: np.random.Generator):
                           sensor_depth_m=scenario.sensor.depth_m, source_depth_m=scenario.source.depth_m, rng=rng)
 
 
-def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "kinematic") -> Episode:
-    """Run one episode to its end (success, declaration, failure or a cap)."""
+def _start_ticks(start_s: float, rate_hz: float) -> int:
+    if isinstance(start_s, bool) or not isinstance(start_s, numbers.Real) or not math.isfinite(start_s) \
+            or start_s < 0:
+        raise ValueError(f"start_s must be a finite number of seconds >= 0, got {start_s!r}")
+    return round(start_s * rate_hz)
+
+
+def _before_the_mission(world: World, ticks: int, ticks_per_sample: int) -> None:
+    """Run the world ``ticks`` physics ticks with the boat disarmed (moored at its start pose),
+    reading the probe once per sensor period as the SITL's EZO board does from boot."""
+    for _ in range(ticks // ticks_per_sample):
+        world.advance(ticks_per_sample)
+        world.probe.read()  # nobody listens yet, but the reading draws the sensor noise
+    world.advance(ticks % ticks_per_sample)
+
+
+def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "kinematic", *,
+             start_s: float = 0.0) -> Episode:
+    """Run one episode to its end (success, declaration, failure or a cap). The mission starts
+    (fence, arming) after ``start_s`` of sim time (rounded to the physics tick) of the world
+    running with the boat moored; the measures' times count from then."""
+    start_ticks = _start_ticks(start_s, RATE_HZ[mode]) if mode in MODES else 0
     world = build_world(scenario, seed, mode)
+    ticks_per_sample = round(RATE_HZ[mode] / scenario.sensor.rate_hz)
+    if ticks_per_sample < 1 or abs(ticks_per_sample - RATE_HZ[mode] / scenario.sensor.rate_hz) > 1e-9:
+        raise ValueError(f"{scenario.id}: sensor.rate_hz must divide {RATE_HZ[mode]:g} Hz")
+    _before_the_mission(world, start_ticks, ticks_per_sample)
     gens = seed.generators()
     ap = world.autopilot
     source = (scenario.source.x_m, scenario.source.y_m)
@@ -163,24 +199,21 @@ def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "
     ack = ap.arm()
     if not ack.ok:
         raise RuntimeError(f"arming refused: {ack.reason}")
-    vehicle = RoutedVehicle(SimVehicle(world, scenario.search.agent_speed_mps), zone)
+    sim_vehicle = SimVehicle(world, scenario.search.agent_speed_mps, start_ticks)
+    vehicle = RoutedVehicle(sim_vehicle, zone)
     sensor = SimSensor(world.probe)
     belief = make_belief(scenario, gens["filter"]) if strategy in NEEDS_BELIEF else None
     mission = Mission(strategy, vehicle, sensor, belief, scenario.search, scenario.strategy,
                       cpu_clock=time.process_time)
-
-    ticks_per_sample = round(RATE_HZ[mode] / scenario.sensor.rate_hz)
-    if ticks_per_sample < 1 or abs(ticks_per_sample - RATE_HZ[mode] / scenario.sensor.rate_hz) > 1e-9:
-        raise ValueError(f"{scenario.id}: sensor.rate_hz must divide {RATE_HZ[mode]:g} Hz")
     log = MissionLog(scenario.search.tau_d_gpm3, TRAJECTORY_PERIOD_S)
-    log.observe(world.time_s, *vehicle.position_m(), None)
+    log.observe(sim_vehicle.time_s, *vehicle.position_m(), None)
     outcome = ""
     while not outcome:
         world.advance(ticks_per_sample)
-        sample = sensor.sample(world.time_s)
+        sample = sensor.sample(sim_vehicle.time_s)
         status = mission.tick()
         x, y = vehicle.position_m()
-        log.observe(world.time_s, x, y, sample)
+        log.observe(sim_vehicle.time_s, x, y, sample)
         outcome = end_of_search(status, vehicle, log, source_xy=source, pass_radius_m=scenario.source.radius_m,
                                 time_cap_s=scenario.caps.time_s, distance_cap_m=scenario.caps.distance_m)
     here = vehicle.zone_goal if outcome == "reached_exclusion" else (x, y)  # the goal inside the circle
@@ -190,7 +223,8 @@ def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "
     result = measures(log, mission, outcome=outcome, success=success, estimate_xy=estimate,
                       uncertainty_m=uncertainty, source_xy=source)
     result["start_xy"] = [scenario.start.x_m, scenario.start.y_m]
-    return Episode(scenario, strategy, mode, seed, result, log.trajectory, log.detections, mission, world, belief)
+    return Episode(scenario, strategy, mode, seed, result, log.trajectory, log.detections, mission, world, belief,
+                   start_s=start_ticks * world.tick_s)
 
 
 def run_episode(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "kinematic") -> dict[str, Any]:

@@ -178,9 +178,14 @@ def demo_main(args: argparse.Namespace) -> int:
         if path.exists():
             measures.append(json.loads(path.read_text()))
         if args.compare:
-            Console(stderr=True).print(f"the same seed {seed} in-process (dynamic mode) ...")
+            try:
+                start_s = compare.sitl_arm_time_s(folder / "sitl")
+            except (FileNotFoundError, ValueError):  # the SITL never armed: nothing to line up with
+                start_s = 0.0
+            Console(stderr=True).print(f"the same seed {seed} in-process (dynamic mode), armed at the SITL's "
+                                       f"arm time {start_s:.2f} s ...")
             compare.run_dynamic(catalog.load_scenario(args.scenario, args.scenario_dir), args.strategy, seed,
-                                folder / "dynamic")
+                                folder / "dynamic", start_s=start_s)
     if args.missions > 1:
         table = table3(measures)
         (out / "table3.md").write_text(table + "\n")

@@ -6,8 +6,9 @@ import json
 
 import pytest
 
+from scenarios import compare
 from scenarios.cli import main
-from scenarios.compare import COMPARED, comparison, write_comparison
+from scenarios.compare import COMPARED, comparison, sitl_arm_time_s, write_comparison
 
 SITL = {"success": True, "outcome": "reached_exclusion", "search_time_s": 160.5, "travelled_distance_m": 80.0,
         "distance_ratio": 16.0, "localisation_error_m": 1.5, "first_detection_distance_m": 5.0,
@@ -83,3 +84,55 @@ def test_one_mission_folder_and_an_empty_one(tmp_path, capsys):
     assert "no mission folder with both mission/measures.json and dynamic/measures.json" in capsys.readouterr().err
     _write(tmp_path / "dynamic", {**DYNAMIC, "seed": 4, "strategy": "silkworm", "scenario_id": "s1-v1"})
     assert write_comparison(tmp_path).startswith("### mission: s1-v1 · silkworm · seed 4\n")
+
+
+def _sitl_log(folder, events, seed=0, scenario="mondego-v1"):
+    folder.mkdir(parents=True)
+    (folder / "events.csv").write_text("time_s,kind,severity,text\n" + "".join(f"{t:.3f},{k},info,{k}\n"
+                                                                             for t, k in events))
+    (folder / "meta.json").write_text(json.dumps({"scenario": scenario, "seed": seed}))
+
+
+def test_the_arm_time_is_the_first_armed_event_of_the_sitl_log(tmp_path):
+    _sitl_log(tmp_path / "a", [(0.5, "fence_changed"), (15.17, "armed"), (15.63, "mode_changed"), (90.0, "armed")])
+    assert sitl_arm_time_s(tmp_path / "a") == 15.17
+    _sitl_log(tmp_path / "b", [(0.5, "fence_changed")])
+    with pytest.raises(ValueError, match="no 'armed' event"):
+        sitl_arm_time_s(tmp_path / "b")
+    with pytest.raises(FileNotFoundError, match="no SITL events log"):
+        sitl_arm_time_s(tmp_path / "c")
+
+
+def test_osl_compare_reruns_the_in_process_side_that_did_not_start_at_the_arm_time(tmp_path, monkeypatch):
+    runs = []
+
+    def fake_run_dynamic(scenario, strategy, seed, out, start_s=0.0):
+        runs.append((scenario.id, strategy, seed, out, start_s))
+        dynamic = {**DYNAMIC, "seed": seed, "strategy": strategy, "scenario_id": scenario.id, "start_s": start_s}
+        (out / "measures.json").write_text(json.dumps(dynamic))
+
+    monkeypatch.setattr(compare, "run_dynamic", fake_run_dynamic)
+    for k, arm_s in ((1, 15.17), (2, 18.19)):
+        m = tmp_path / f"mission-{k}"
+        _sitl_log(m / "sitl", [(arm_s, "armed")], seed=k - 1, scenario="s1-v1")
+        _write(m / "mission", {**SITL, "strategy": "hybrid", "scenario_id": "s1-v1"})
+    # mission-1's in-process side is already aligned; mission-2's is an old one, armed at 0
+    _write(tmp_path / "mission-1" / "dynamic", {**DYNAMIC, "seed": 0, "strategy": "hybrid", "scenario_id": "s1-v1",
+                                                "start_s": 15.17})
+    _write(tmp_path / "mission-2" / "dynamic", {**DYNAMIC, "seed": 1, "strategy": "hybrid", "scenario_id": "s1-v1"})
+    assert main(["compare", "--no-run", str(tmp_path)]) == 0
+    text = (tmp_path / "compare.md").read_text()
+    assert "In-process start: 15.17 s of sim time, the SITL's arm time (15.17 s)." in text
+    assert "In-process start: 0.00 s of sim time; **not aligned**: the SITL armed at 18.19 s." in text
+    assert not runs
+    assert main(["compare", str(tmp_path)]) == 0
+    assert runs == [("s1-v1", "hybrid", 1, tmp_path / "mission-2" / "dynamic", 18.19)]
+    text = (tmp_path / "compare.md").read_text()
+    assert "In-process start: 18.19 s of sim time, the SITL's arm time (18.19 s)." in text
+
+
+def test_a_scenario_version_the_catalog_no_longer_holds_is_named(tmp_path, capsys):
+    _sitl_log(tmp_path / "sitl", [(15.0, "armed")], scenario="s1-v99")
+    _write(tmp_path / "mission", {**SITL, "strategy": "hybrid", "scenario_id": "s1-v99"})
+    assert main(["compare", str(tmp_path)]) == 2
+    assert "the SITL ran s1-v99" in capsys.readouterr().err

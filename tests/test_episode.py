@@ -11,8 +11,9 @@ import pytest
 
 from scenarios import catalog
 from scenarios.cli import main
-from scenarios.episode import ROUTING_MARGIN_M, run_episode, simulate
+from scenarios.episode import ROUTING_MARGIN_M, build_world, run_episode, simulate
 from scenarios.seeding import EpisodeSeed
+from sitl.probe import ConductivityProbe
 
 TIMING = ("computation_time_s", "search_time_s", "compute_per_decision_ms")
 
@@ -97,3 +98,39 @@ def test_reaching_the_exclusion_circle_reports_the_goal_that_was_inside_it(run):
     m = simulate(s, "hybrid", EpisodeSeed(0, 3, run), "kinematic").measures
     assert m["outcome"] == "reached_exclusion"
     assert m["localisation_error_m"] <= s.source.exclusion_radius_m + ROUTING_MARGIN_M
+
+
+def test_start_zero_is_the_default_episode_bit_for_bit():
+    s = catalog.load_scenario("mondego")
+    default = run_episode(s, "silkworm", EpisodeSeed(3, 0, 1), "kinematic")
+    ep = simulate(s, "silkworm", EpisodeSeed(3, 0, 1), "kinematic", start_s=0.0)
+    assert ep.start_s == 0.0
+    assert json.dumps(_untimed(ep.record())) == json.dumps(_untimed(default))
+
+
+@pytest.mark.parametrize("mode", ["kinematic", "dynamic"])
+def test_the_world_runs_before_the_mission_and_the_measures_count_from_its_start(mode, monkeypatch):
+    s = catalog.load_scenario("mondego")
+    s = dataclasses.replace(s, caps=dataclasses.replace(s.caps, time_s=5.0))
+    spun_up_s = build_world(s, EpisodeSeed(2, 0, 0), mode).river.state.time_s
+    reads = []
+    original_read = ConductivityProbe.read
+    monkeypatch.setattr(ConductivityProbe, "read", lambda self: reads.append(1) or original_read(self))
+    ep = simulate(s, "silkworm", EpisodeSeed(2, 0, 0), mode, start_s=7.3)
+    m = ep.measures
+    assert ep.start_s == pytest.approx(7.3)
+    # the measures' clock starts at the mission: the cap is 5 s of mission, not of world time
+    assert m["outcome"] == "time_cap" and 5.0 <= m["movement_time_s"] < 5.6
+    assert ep.trajectory[0, 0] == 0.0 and ep.mission.record[0].time_s < 1.0
+    # the river, the plume and the probe ran 7.3 s more than the mission
+    assert ep.world.time_s == pytest.approx(7.3 + m["movement_time_s"])
+    assert ep.world.river.state.time_s == pytest.approx(spun_up_s + 7.3 + m["movement_time_s"], abs=0.06)
+    assert len(reads) == 14 + m["samples_n"]  # the EZO streams at 2 Hz from boot: 14 readings before arming
+    # the disarmed boat lay moored at its start pose
+    assert tuple(ep.trajectory[0, 1:]) == (s.start.x_m, s.start.y_m)
+
+
+@pytest.mark.parametrize("bad", [-0.5, math.nan, math.inf, True, "15"])
+def test_a_bad_start_time_is_refused(bad):
+    with pytest.raises(ValueError, match="start_s must be a finite number of seconds >= 0"):
+        simulate(catalog.load_scenario("s1"), "silkworm", EpisodeSeed(0, 0, 0), "kinematic", start_s=bad)
