@@ -93,7 +93,7 @@ def _closest_approach_m(xy: list[tuple[float, float]], s: catalog.Scenario) -> f
 
 
 @pytest.mark.parametrize(("scenario", "strategy", "seed", "in_process"),
-                         [("mondego", "silkworm", 1, True), ("s1", "silkworm", 2, False)])
+                         [("mondego", "hybrid", 1, True), ("s1", "hybrid", 2, False)])
 def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed, in_process):
     s = catalog.load_scenario(scenario)
     sitl = sitl_factory(scenario, seed)
@@ -138,9 +138,9 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     assert math.dist((e, n), (float(last["x_m"]), float(last["y_m"]))) < 3.0  # holding after the mission
 
     if in_process:  # the same seed in-process (dynamic mode): the same ending, and the comparison table
-        from scenarios.compare import run_dynamic, write_comparison
+        from scenarios.compare import run_dynamic, sitl_arm_time_s, write_comparison
 
-        episode = run_dynamic(s, strategy, seed, tmp_path / "dynamic")
+        episode = run_dynamic(s, strategy, seed, tmp_path / "dynamic", start_s=sitl_arm_time_s(sitl.log))
         d = episode.measures
         assert d["success"], d
         assert m["localisation_error_m"] < 5.0 and d["localisation_error_m"] < 5.0
