@@ -6,8 +6,8 @@
 Prints, per (scenario, strategy), the success rate, mean travelled distance, search time, distance
 ratio, decisions, switches and the outcomes (EpisodeSeed(0, k, run), k the scenario's place in s1, s2,
 s3, mondego, whichever are listed). Two worker processes (OSL_WORKERS to change);
-OSL_STRATEGY="contact_hold_s=2" and OSL_SEARCH="likelihood=censored,sigma_m_gpm3=1" override strategy
-and search parameters.
+OSL_STRATEGY="contact_hold_s=2", OSL_SEARCH="likelihood=censored,sigma_m_gpm3=1" and
+OSL_PLUME="sinking_speed_mps=0.04" override strategy, search and plume parameters.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from scenarios.seeding import EpisodeSeed
 
 ORDER = ("s1", "s2", "s3", "mondego")
 KEYS = ("success", "outcome", "travelled_distance_m", "search_time_s", "distance_ratio", "localisation_error_m",
-        "decisions", "behaviour_switches")
+        "decisions", "behaviour_switches", "first_detection_distance_m")
 
 
 def overrides(variable: str) -> dict[str, float | str]:
@@ -48,7 +48,8 @@ def one(job: tuple[str, int, str, int]) -> dict:
     name, index, strategy, run = job
     scenario = load_scenario(name)
     scenario = replace(scenario, strategy=replace(scenario.strategy, **overrides("OSL_STRATEGY")),
-                       search=replace(scenario.search, **overrides("OSL_SEARCH")))
+                       search=replace(scenario.search, **overrides("OSL_SEARCH")),
+                       plume=replace(scenario.plume, **overrides("OSL_PLUME")))
     m = simulate(scenario, strategy, EpisodeSeed(0, index, run), "kinematic").measures
     return {"scenario": name, "strategy": strategy, "run": run, **{k: m[k] for k in KEYS}}
 
@@ -70,6 +71,7 @@ def main() -> None:
                   f"ratio {np.mean(ratio) if ratio else math.nan:5.2f} "
                   f"decisions {np.mean([r['decisions'] for r in cell]):5.0f} "
                   f"switches {np.mean([r['behaviour_switches'] for r in cell]):5.0f} "
+                  f"first detection {np.nanmean([r['first_detection_distance_m'] or math.nan for r in cell]):5.1f} m "
                   f"outcomes {[r['outcome'] for r in cell]}")
     print(f"wall {time.perf_counter() - t0:.0f} s")
     if len(sys.argv) > 4:

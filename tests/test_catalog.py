@@ -16,7 +16,7 @@ S1_TEXT = (catalog.BUILTIN_DIR / "s1.toml").read_text()
 
 def test_builtin_catalog_has_the_paper_scenarios():
     ids = {s.id for s in catalog.list_scenarios()}
-    assert {"s1-v1", "s2-v1", "s3-v1", "mondego-v2"} <= ids
+    assert {"s1-v1", "s2-v1", "s3-v1", "mondego-v3"} <= ids
 
 
 def test_table1_values_reach_the_search_parameters():
@@ -34,7 +34,7 @@ def test_table1_values_reach_the_search_parameters():
 
 
 def test_mondego_describes_the_field_site():
-    s = catalog.load_scenario("mondego-v2")
+    s = catalog.load_scenario("mondego-v3")
     d = s.domain
     assert (d.x_max_m - d.x_min_m, d.y_max_m - d.y_min_m, d.depth_m) == (100.0, 60.0, 2.0)
     assert (s.flow.speed_min_mps, s.flow.speed_max_mps) == (1.0, 2.0)

@@ -92,21 +92,25 @@ def test_agent_starts_outside_the_active_plume(name):
 
 def test_mondego_matches_the_field_measurements():
     """Excess conductivity (1 g/m^3 = 2 uS/cm) on crosswind transects, as a boat crossing the plume reads it:
-    50-60 uS/cm within a few metres of the source, little beyond 20 m, and the start outside the plume."""
+    above 50 uS/cm near the source at times, falling off beyond 20 m yet still detectable at 30 m (the
+    paper's first detections came 21-31 m from the source), and a probe at the start outside the plume."""
     s = load_scenario("mondego")
     rng = EpisodeSeed(2024, 3, 0).generator("plume")
     state = pl.spin_up(pl.init_plume(s.domain, s.source, s.flow, s.plume, rng), rng)
-    distances = np.array([2.0, 3.0, 20.0, s.source.x_m - s.start.x_m])
+    distances = np.array([2.0, 3.0, 10.0, 30.0])
     ys = np.arange(-10.0, 10.0 + 1e-9, 0.25)
     x = (s.source.x_m - distances)[:, None] + 0.0 * ys
     y = np.zeros((distances.size, 1)) + ys
-    peaks = []
+    start_x, start_y = np.array([s.start.x_m]), np.array([s.start.y_m])
+    peaks, at_start = [], []
     for _ in range(1200):
         state = pl.advance(state, 1.0, rng)
         peaks.append(pl.concentration_at(state, x, y, s.sensor.depth_m).max(axis=1) * s.sensor.uScm_per_gpm3)
+        at_start.append(pl.concentration_at(state, start_x, start_y, s.sensor.depth_m)[0])
     peaks = np.array(peaks)
-    p90 = np.percentile(peaks, 90, axis=0)
-    assert 45.0 <= max(p90[0], p90[1]) <= 65.0, p90
-    assert p90[2] < 10.0, p90
+    p99, median = np.percentile(peaks, 99, axis=0), np.median(peaks, axis=0)
+    assert 50.0 <= max(p99[0], p99[1]) <= 90.0, p99
+    assert median[3] < 0.25 * median[2], median
     tau_uScm = s.search.tau_d_gpm3 * s.sensor.uScm_per_gpm3
-    assert (peaks[:, 3] >= tau_uScm).mean() < 0.02
+    assert (peaks[:, 3] >= tau_uScm).mean() > 0.2
+    assert (np.array(at_start) >= s.search.tau_d_gpm3).mean() < 0.05
