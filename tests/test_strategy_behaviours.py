@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import py_trees
 import pytest
 from py_trees.common import Status
 from strategy_support import KinematicAgent, RecordingBelief, ScriptedSensor, mission_board, ports
@@ -15,13 +14,6 @@ from autonomy.strategies.records import Behaviour, Trigger
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 PARAMS = StrategyParams()
-
-
-@pytest.fixture(autouse=True)
-def clean_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def ready(node, agent, sensor=None, **extra):

@@ -19,13 +19,6 @@ PARAMS = StrategyParams()
 GAMMA = math.radians(PARAMS.crossflow_angle_deg)
 
 
-@pytest.fixture(autouse=True)
-def clean_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
-
-
 def crafted(estimate=(100.0, 2.0), u=8.0, width=1.5, far_edge=(90.0, -5.0), far_d=5.0):
     return bh.BeliefParameters(estimate_m=estimate, uncertainty_m=u, source_std_m=(2.0, 1.0), plume_width_m=width,
                                far_edge_m=far_edge, far_edge_distance_m=far_d)

@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import py_trees
 import pytest
 from strategy_support import IntermittentPlume, KinematicAgent, ScriptedSensor, StaticPlume, run_episode
 
@@ -23,13 +22,6 @@ PARAMS = StrategyParams()
 # The world's plume is a surface source seen by a surface probe; a deep river makes the belief's
 # reflecting water column the same model.
 GEOMETRY = {"water_depth_m": 20.0, "sensor_depth_m": 0.0, "source_depth_m": 0.0}
-
-
-@pytest.fixture(autouse=True)
-def clean_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 PLUME = StaticPlume(source_m=(140.0, 0.0), q_gps=200.0)

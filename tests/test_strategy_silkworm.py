@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import py_trees
 import pytest
 from strategy_support import KinematicAgent, ScriptedSensor, StaticPlume, run_episode
 
@@ -14,13 +13,6 @@ from autonomy.strategies import Behaviour, Mission, MissionStatus, Trigger
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 PARAMS = StrategyParams(contact_hold_s=0.0)  # scripted readings: contact is the reading itself
 UPFLOW = 0.0  # the flow goes west
-
-
-@pytest.fixture(autouse=True)
-def clean_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 class Script:

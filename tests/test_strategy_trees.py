@@ -21,13 +21,6 @@ GEOMETRY = {"water_depth_m": 20.0, "sensor_depth_m": 0.0, "source_depth_m": 0.0}
 GAMMA = math.radians(PARAMS.crossflow_angle_deg)
 
 
-@pytest.fixture(autouse=True)
-def clean_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
-
-
 def craft(belief, centre, std, seed=0):
     """Replace the belief's particles by a Gaussian cloud around ``centre`` (Q = 200 g/s, D = 0.05 m^2/s)."""
     rng = np.random.default_rng(seed)
