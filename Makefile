@@ -21,7 +21,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)
-	for b in plume vehicle belief strategies sitl campaign; do $(BIN)/python -m benchmarks.$$b || exit 1; done
+	for b in plume vehicle belief strategies mavlink_link campaign; do $(BIN)/python -m benchmarks.$$b || exit 1; done
 
 clean:
 	rm -rf $(VENV) build *.egg-info

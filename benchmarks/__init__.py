@@ -1,2 +1,2 @@
-"""Benchmarks: each module prints its figures. Run as modules from the repository root
-(``python -m benchmarks.sitl``), so that ``benchmarks/sitl.py`` does not shadow the ``sitl`` package."""
+"""Benchmarks: each module prints its figures and its target verdict. Run them as modules from the
+repository root (``python -m benchmarks.plume``), so that ``tests.support`` is importable."""

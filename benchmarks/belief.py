@@ -21,18 +21,14 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import sys
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
 from autonomy.belief import ParticleBelief, concentration, concentration_reference, summary
 from autonomy.config import SearchParams
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from test_particle_filter import zigzag  # noqa: E402  the tests' transect, one definition
+from tests.support.transects import zigzag  # the tests' transect, one definition
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 GEO = dict(water_depth_m=3.0, sensor_depth_m=0.5, source_depth_m=0.5)

@@ -13,23 +13,19 @@ from __future__ import annotations
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from strategy_support import (  # noqa: E402
+from autonomy.belief.particle_filter import ParticleBelief  # noqa: E402
+from autonomy.config import SearchParams, StrategyParams  # noqa: E402
+from autonomy.strategies import Behaviour, Mission  # noqa: E402
+from tests.support.strategy import (
     IntermittentPlume,
     KinematicAgent,
     ScriptedSensor,
     StaticPlume,
     run_episode,
 )
-
-from autonomy.belief.particle_filter import ParticleBelief  # noqa: E402
-from autonomy.config import SearchParams, StrategyParams  # noqa: E402
-from autonomy.strategies import Behaviour, Mission  # noqa: E402
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 GEOMETRY = {"water_depth_m": 20.0, "sensor_depth_m": 0.0, "source_depth_m": 0.0}

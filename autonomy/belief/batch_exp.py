@@ -11,7 +11,7 @@ pass over memory). About 20 vector operations per value:
   conversion), ``r`` by Cody-Waite with a two-part ln 2;
 - ``2 exp(r)`` by a degree-11 polynomial: the Chebyshev interpolant of ``exp`` on ``[-ln 2/2, ln 2/2]``
   (computed in 60-digit decimal arithmetic; relative error 4.3e-18 before rounding its coefficients
-  to doubles, checked in ``tests/test_batch_exp.py``), its coefficients doubled (exactly) so that the
+  to doubles, checked in ``tests/autonomy/test_batch_exp.py``), its coefficients doubled (exactly) so that the
   scale can be ``2^(k-1)``, finite up to k = 1024; Horner steps fused into FMAs;
 - ``2^(k-1)`` assembled in the exponent bits of ``t``'s bit pattern (an LLVM bitcast, no memory).
 

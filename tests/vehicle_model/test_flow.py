@@ -6,9 +6,9 @@ import dataclasses
 import math
 
 import numpy as np
-import plume_reference as ref
 import pytest
 
+from tests.support import plume_reference as ref
 from vehicle_model import flow as fl
 from vehicle_model.environment import Domain, FlowParams
 

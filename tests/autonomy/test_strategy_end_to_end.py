@@ -1,5 +1,5 @@
 """Each belief-based strategy, end to end, against a scripted world: a steady Gaussian plume and a
-kinematic agent (tests/strategy_support.py), with the real particle belief.
+kinematic agent (tests/support/strategy.py), with the real particle belief.
 
 The plume releases Q = 200 g/s, so that readings near it (tens of g/m^3) are informative under the
 paper's likelihood spread sigma_m = 10 g/m^3; the agent starts 80 m downflow and 10 m to the side of
@@ -11,11 +11,11 @@ import math
 
 import numpy as np
 import pytest
-from strategy_support import IntermittentPlume, KinematicAgent, ScriptedSensor, StaticPlume, run_episode
 
 from autonomy.belief.particle_filter import ParticleBelief
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import Behaviour, Mission, MissionStatus, Trigger
+from tests.support.strategy import IntermittentPlume, KinematicAgent, ScriptedSensor, StaticPlume, run_episode
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 PARAMS = StrategyParams()

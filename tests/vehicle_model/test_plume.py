@@ -6,11 +6,11 @@ import dataclasses
 import math
 
 import numpy as np
-import plume_reference as ref
 import pytest
 from scipy.integrate import quad
 
 from scenarios.catalog import load_scenario
+from tests.support import plume_reference as ref
 from vehicle_model import flow as fl
 from vehicle_model import plume as pl
 from vehicle_model.environment import Domain, FlowParams, PlumeParams, Source

@@ -9,11 +9,11 @@ import math
 import numpy as np
 import py_trees
 import pytest
-from strategy_support import KinematicAgent, ScriptedSensor
 
 from autonomy.belief.particle_filter import ParticleBelief
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import Behaviour, Mission, MissionStatus, Trigger
+from tests.support.strategy import KinematicAgent, ScriptedSensor
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0), n_particles=500)
 PARAMS = StrategyParams(contact_hold_s=0.0)  # scripted readings: contact is the reading itself

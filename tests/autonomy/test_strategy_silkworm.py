@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import pytest
-from strategy_support import KinematicAgent, ScriptedSensor, StaticPlume, run_episode
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import Behaviour, Mission, MissionStatus, Trigger
+from tests.support.strategy import KinematicAgent, ScriptedSensor, StaticPlume, run_episode
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 PARAMS = StrategyParams(contact_hold_s=0.0)  # scripted readings: contact is the reading itself

@@ -11,15 +11,15 @@ from scenarios import report
 from scenarios.campaign import CampaignSpec, run_campaign
 from scenarios.records import RECORDS_FILE, append_record, load_records, record_key
 
-TESTS = str(Path(__file__).resolve().parent)
-DOUBLE = "campaign_double:run"
+ROOT = str(Path(__file__).resolve().parents[2])
+DOUBLE = "tests.support.campaign_double:run"
 SPEC = CampaignSpec(scenarios=("s1", "s3"), strategies=("fast_cognitive", "hybrid"), runs=3, campaign_seed=11)
 
 
 @pytest.fixture(autouse=True)
 def importable_double(monkeypatch):
-    monkeypatch.syspath_prepend(TESTS)
-    monkeypatch.setenv("PYTHONPATH", TESTS)  # for spawned workers
+    monkeypatch.syspath_prepend(ROOT)
+    monkeypatch.setenv("PYTHONPATH", ROOT)  # for spawned workers: the double is tests.support.campaign_double
 
 
 def _strip(records):
@@ -52,7 +52,7 @@ def test_process_pool_and_dask_give_identical_records(tmp_path):
 
 def test_resume_after_a_kill_loses_nothing_and_duplicates_nothing(tmp_path):
     with pytest.raises(RuntimeError, match="episode 2 blew up"):
-        run_campaign(SPEC, tmp_path, episode_fn="campaign_double:explode", progress=False)
+        run_campaign(SPEC, tmp_path, episode_fn="tests.support.campaign_double:explode", progress=False)
     before = load_records(tmp_path / RECORDS_FILE)
     assert len(before) == 8  # runs 0 and 1 finished before run 2 failed
     with (tmp_path / RECORDS_FILE).open("ab") as f:

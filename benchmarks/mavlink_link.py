@@ -15,23 +15,18 @@
       but the client's reaction between legs is wall-clock latency, so in sim time it grows
       with the speed, and with it the chain's total.
 
-Run: python -m benchmarks.sitl   (about 4 minutes; figures vary with machine load)
+Run: python -m benchmarks.mavlink_link   (about 4 minutes; figures vary with machine load)
 """
 
 # ruff: noqa: E402
 from __future__ import annotations
-
-import sys
-from pathlib import Path
-
-# Run as a script, this file's folder comes first on sys.path and its name would shadow the sitl package.
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
 import csv
 import math
 import statistics
 import tempfile
 import time
+from pathlib import Path
 
 from mavsdk import ComponentType, Configuration, Mavsdk, log_subscribe
 from mavsdk.plugins.action import Action

@@ -12,23 +12,12 @@ import pytest
 from autonomy.belief import ParticleBelief, concentration, concentration_reference, estimate_mean, uncertainty_m
 from autonomy.belief.particle_filter import DENSE_FRACTION, jitter_scales, resample
 from autonomy.config import SearchParams
+from tests.support.transects import zigzag
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 GEO = dict(water_depth_m=3.0, sensor_depth_m=0.5, source_depth_m=0.5)
 FLOW = dict(flow_speed_mps=1.0, flow_direction_rad=math.pi)
 NEVER_RESAMPLE = replace(SEARCH, resample_ess_fraction=1e-9)
-
-
-def zigzag(x0: float = 60.0, x1: float = 160.0, half_width_m: float = 8.0) -> np.ndarray:
-    """A zig-zag upflow (+x, against the flow) at 0.5 m/s sampled at 2 Hz, legs 60 degrees off upflow."""
-    step, ang, pts, x, y, side = 0.25, math.radians(60.0), [], x0, 0.0, 1
-    while x < x1:
-        x += step * math.cos(ang)
-        y += side * step * math.sin(ang)
-        if abs(y) > half_width_m:
-            side = -side
-        pts.append((x, y))
-    return np.array(pts)
 
 
 def plume_readings(path: np.ndarray, truth: np.ndarray, noise_gpm3: float, seed: int) -> np.ndarray:

@@ -7,12 +7,12 @@ import math
 import py_trees
 import pytest
 from py_trees.common import Status
-from strategy_support import KinematicAgent, mission_board, ports
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import behaviours as bh
 from autonomy.strategies import fast_cognitive, hybrid
 from autonomy.strategies.records import Behaviour, Trigger
+from tests.support.strategy import KinematicAgent, mission_board, ports
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 PARAMS = StrategyParams()
