@@ -134,3 +134,11 @@ class StrategyParams:
     def __post_init__(self) -> None:
         if not self.min_step_m <= self.max_step_m:
             raise ValueError("min_step_m must not exceed max_step_m")
+
+
+@dataclass(frozen=True)
+class Caps:
+    """Limits that end a search as a failure."""
+
+    time_s: float = field(metadata=spec("longest search time", "s", gt=0))
+    distance_m: float = field(metadata=spec("longest travelled distance", "m", gt=0))

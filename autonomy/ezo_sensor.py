@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import serial
 
+from autonomy.field import Probe
 from autonomy.ports import Sample
 
 MAX_LINE_BYTES = 96  # longer than any EZO line: a stream without CRs is garbage
@@ -35,18 +36,16 @@ class EzoConductivitySensor:
     """A :class:`autonomy.ports.ConductivitySensor` on an EZO-EC serial link.
 
     ``clock`` is the mission clock (the vehicle's ``time_s``): samples are stamped with it on
-    arrival. Readings are converted as ``max(0, (EC - baseline_uScm) / uScm_per_gpm3)``: the
-    probe cannot tell tracer from noise below the baseline, so the deficit is clipped to zero.
+    arrival. Readings are converted with the field's probe calibration
+    (:meth:`autonomy.field.Probe.concentration_gpm3`) and clipped at zero: the probe cannot tell
+    tracer from noise below the baseline.
     """
 
-    def __init__(self, url: str, *, clock: Callable[[], float], baseline_uScm: float, uScm_per_gpm3: float,
-                 baudrate: int = 9600, silent_after_s: float = 3.0, configure: bool = True) -> None:
-        if uScm_per_gpm3 <= 0:
-            raise ValueError(f"uScm_per_gpm3 must be > 0, got {uScm_per_gpm3}")
+    def __init__(self, url: str, *, clock: Callable[[], float], calibration: Probe, baudrate: int = 9600,
+                 silent_after_s: float = 3.0, configure: bool = True) -> None:
         self.url = url
         self._clock = clock
-        self._baseline = baseline_uScm
-        self._scale = uScm_per_gpm3
+        self.calibration = calibration
         self._silent_after_s = silent_after_s
         self._configure = configure
         self._baudrate = baudrate
@@ -169,7 +168,7 @@ class EzoConductivitySensor:
                 return
             self.stats.readings += 1
             self._latest_raw_uScm = ec
-            self._latest = Sample(self._clock(), max(0.0, (ec - self._baseline) / self._scale))
+            self._latest = Sample(self._clock(), max(0.0, self.calibration.concentration_gpm3(ec)))
 
     def _handle_reply(self, line: str) -> None:
         # "?C,0": continuous mode is off, so switch it on; any other rate the board runs is left alone

@@ -8,8 +8,11 @@ from the wall clock.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
+
+Point = tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -42,7 +45,8 @@ class Vehicle(Protocol):
         ...
 
     def goal_reached(self) -> bool:
-        """True once the current goal is reached (or there is none)."""
+        """True while there is no goal or the boat is at it: :func:`at_goal` with the vehicle's own
+        acceptance radius. A query: it changes nothing."""
         ...
 
     def hold(self) -> None:
@@ -57,3 +61,12 @@ class ConductivitySensor(Protocol):
     def latest(self) -> Sample | None:
         """The newest sample, or None before the first one."""
         ...
+
+
+def at_goal(position_m: Point, goal_m: Point | None, acceptance_radius_m: float) -> bool:
+    """The one definition of "goal reached" of every Vehicle: no goal, or within the acceptance
+    radius of it (the autopilot's ``NAV_ACC_RAD``; 0 for the paper's point agent, which lands on its
+    goals exactly). A fence hold short of the goal is not arrival."""
+    if goal_m is None:
+        return True
+    return math.dist(position_m, goal_m) <= acceptance_radius_m + 1e-9

@@ -22,9 +22,9 @@ from dataclasses import replace
 
 import numpy as np
 
+from autonomy.seeding import EpisodeSeed
 from scenarios.catalog import load_scenario
 from scenarios.episode import simulate
-from scenarios.seeding import EpisodeSeed
 
 ORDER = ("s1", "s2", "s3", "mondego")
 KEYS = ("success", "outcome", "travelled_distance_m", "search_time_s", "distance_ratio", "localisation_error_m",

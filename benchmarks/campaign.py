@@ -12,9 +12,9 @@ import argparse
 import os
 import time
 
+from autonomy.seeding import EpisodeSeed
 from scenarios.catalog import load_scenario
 from scenarios.episode import simulate
-from scenarios.seeding import EpisodeSeed
 
 
 def main() -> None:

@@ -31,7 +31,7 @@ services:
     # on the boat: --connect serial:///dev/ttyACM0:921600 --sensor /dev/ttyUSB0 (README, hardware)
     command: ["mission", "--connect", "udpout://sitl:14540",
               "--sensor", "socket://sitl:5760",
-              "--strategy", "hybrid", "--scenario", "mondego", "--truth",
+              "--strategy", "hybrid", "--field", "mondego",
               "--log", "/runs/mission"]
 
   mavproxy:

@@ -21,9 +21,9 @@ from typing import Any
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from autonomy.seeding import EpisodeSeed
 from scenarios import catalog
 from scenarios.records import RECORDS_FILE, Record, append_record, code_revision, load_records, record_key
-from scenarios.seeding import EpisodeSeed
 
 DEFAULT_EPISODE_FN = "scenarios.episode:run_episode"
 CAMPAIGN_FILE = "campaign.json"

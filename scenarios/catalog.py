@@ -1,13 +1,17 @@
 """The scenario catalog: TOML files validated into frozen dataclasses.
 
-A scenario holds everything an episode needs. Each section maps onto a dataclass owned by
-the package that uses it (``vehicle_model.environment`` for the world, ``autonomy.config``
-for the search); the sections that only the composition root needs live here. Validation
-is generic: it walks the dataclass fields and checks key names, types and the bounds
-declared in each field's metadata, and reports the file, the key and what was expected.
+A scenario is a field configuration (``autonomy.field.FieldConfig``: origin, site, probe,
+platform, search, strategy, caps: all the boat knows) plus the world a simulation adds: the domain,
+the source's truth (position, release rate), the flow, the filament plume, the sensor's noise model
+and the start pose. The world is built to match the field's description: the domain's depth is the
+site's water depth, the source is released at the site's release depth, the simulated probe reads at
+the probe's depth and rate with its calibration. Each section maps onto a dataclass owned by the
+package that uses it (``vehicle_model.environment`` for the world, ``sitl.probe`` for the sensor,
+``autonomy`` for the field); validation (``autonomy.tomlconfig``) reports the file, the key and what
+was expected.
 
-Built-in scenarios live in ``scenarios/catalog/``; users add their own by dropping TOML
-files into a folder and naming it (``osl --scenario-dir DIR`` or ``OSL_SCENARIO_PATH``).
+Built-in scenarios live in ``scenarios/catalog/``; users add their own by dropping TOML files into a
+folder and naming it (``osl --scenario-dir DIR`` or ``OSL_SCENARIO_PATH``).
 """
 
 from __future__ import annotations
@@ -15,30 +19,18 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import tomllib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from autonomy.config import SearchParams, StrategyParams
+from autonomy.field import SCENARIO_WORLD_TABLES, FieldConfig, parse_field
+from autonomy.tomlconfig import ConfigError, build, find_file, is_path, parse_toml, read_toml, search_path, toml_files
 from sitl.probe import SensorSpec
 from vehicle_model.environment import Domain, FlowParams, PlumeParams, Source, spec
 
 BUILTIN_DIR = Path(__file__).with_name("catalog")
 SCENARIO_PATH_ENV = "OSL_SCENARIO_PATH"
-
-
-class ScenarioError(ValueError):
-    """A scenario file is missing, unreadable or invalid; the message names file and key."""
-
-
-@dataclass(frozen=True)
-class Origin:
-    """Geodetic position of the local ENU origin (home), used only at the MAVLink boundary."""
-
-    lat_deg: float = field(metadata=spec("latitude of the local origin", "deg", min=-90, max=90))
-    lon_deg: float = field(metadata=spec("longitude of the local origin", "deg", min=-180, max=180))
-    alt_m: float = field(default=0.0, metadata=spec("altitude of the water surface (AMSL)", "m"))
+ScenarioError = ConfigError  # the catalog's errors are the configuration loader's
 
 
 @dataclass(frozen=True)
@@ -53,153 +45,95 @@ class StartPose:
 
 
 @dataclass(frozen=True)
-class Caps:
-    """Limits that end an episode as a failure."""
-
-    time_s: float = field(metadata=spec("longest search time", "s", gt=0))
-    distance_m: float = field(metadata=spec("longest travelled distance", "m", gt=0))
-
-
-@dataclass(frozen=True)
 class Scenario:
-    """One complete, versioned episode description (``id`` is e.g. ``s1-v1``)."""
+    """One complete, versioned episode description (``id`` is e.g. ``s1-v1``): a field configuration
+    and the world around it."""
 
-    name: str = field(metadata=spec("short name, also the file stem (s1, mondego, ...)"))
-    version: int = field(metadata=spec("version of this scenario; bump it when numbers change", "", min=1))
-    title: str = field(metadata=spec("one-line description"))
+    field: FieldConfig
     domain: Domain
-    origin: Origin
     source: Source
     flow: FlowParams
     plume: PlumeParams
     sensor: SensorSpec
     start: StartPose
-    search: SearchParams
-    caps: Caps
-    success_radius_m: float = field(
-        default=5.0, metadata=spec("declared or passed within this distance of the source: success", "m", gt=0)
-    )
-    strategy: StrategyParams = field(default_factory=StrategyParams)
+
+    # the field configuration's parts, by their old names
+    name = property(lambda self: self.field.name)
+    version = property(lambda self: self.field.version)
+    title = property(lambda self: self.field.title)
+    id = property(lambda self: self.field.id)
+    origin = property(lambda self: self.field.origin)
+    search = property(lambda self: self.field.search)
+    strategy = property(lambda self: self.field.strategy)
+    caps = property(lambda self: self.field.caps)
+    platform = property(lambda self: self.field.platform)
+    success_radius_m = property(lambda self: self.field.success_radius_m)
+
+    def with_field(self, **changes) -> Scenario:
+        """This scenario with parts of its field configuration replaced (e.g. ``caps=...``)."""
+        return dataclasses.replace(self, field=dataclasses.replace(self.field, **changes))
 
     @property
-    def id(self) -> str:
-        return f"{self.name}-v{self.version}"
+    def exclusion_radius_m(self) -> float:
+        """The platform's exclusion radius, 0 without a platform."""
+        return 0.0 if self.platform is None else self.platform.radius_m
 
     def __post_init__(self) -> None:
         if not self.domain.contains(self.source.x_m, self.source.y_m):
             raise ValueError("source.x_m/source.y_m must lie inside the domain")
         if not self.domain.contains(self.start.x_m, self.start.y_m):
             raise ValueError("start.x_m/start.y_m must lie inside the domain")
-        if self.sensor.depth_m > self.domain.depth_m or self.source.depth_m > self.domain.depth_m:
-            raise ValueError("sensor.depth_m and source.depth_m must not exceed domain.depth_m")
+        p = self.platform
+        if p is not None and (p.x_m, p.y_m) != (self.source.x_m, self.source.y_m):
+            raise ValueError(f"platform.x_m/platform.y_m ({p.x_m:g}, {p.y_m:g}) must be the source's position "
+                             f"({self.source.x_m:g}, {self.source.y_m:g}): the tracer is released from the platform")
 
 
-# --------------------------------------------------------------------------- validation
+# The world's values that the field configuration sets: (world table, key) -> (field table, key).
+FROM_FIELD = {("domain", "depth_m"): ("site", "water_depth_m"), ("source", "depth_m"): ("site", "release_depth_m"),
+              ("sensor", "depth_m"): ("probe", "depth_m"), ("sensor", "rate_hz"): ("probe", "rate_hz"),
+              ("sensor", "baseline_uScm"): ("probe", "baseline_uScm"),
+              ("sensor", "uScm_per_gpm3"): ("probe", "uScm_per_gpm3")}
+WORLD = {"domain": Domain, "source": Source, "flow": FlowParams, "plume": PlumeParams, "sensor": SensorSpec,
+         "start": StartPose}
 
 
-def _type_name(tp: object) -> str:
-    if tp is float:
-        return "a number"
-    if tp is int:
-        return "an integer"
-    if tp is str:
-        return "a string"
-    if tp is bool:
-        return "true or false"
-    if typing.get_origin(tp) is tuple:
-        return "a [low, high] pair of numbers"
-    if dataclasses.is_dataclass(tp):
-        return f"a table [{tp.__name__}]"
-    return str(tp)
-
-
-def _convert_scalar(value: object, tp: object, where: str) -> object:
-    ok = (
-        (tp is float and isinstance(value, int | float) and not isinstance(value, bool))
-        or (tp is int and isinstance(value, int) and not isinstance(value, bool))
-        or (tp is str and isinstance(value, str))
-        or (tp is bool and isinstance(value, bool))
-    )
-    if not ok:
-        raise ScenarioError(f"{where}: expected {_type_name(tp)}, got {value!r}")
-    if tp is float:
-        value = float(value)
-        if not math.isfinite(value):
-            raise ScenarioError(f"{where}: expected a finite number, got {value!r}")
-    return value
-
-
-def _check_bounds(value: float, meta: typing.Mapping, where: str) -> None:
-    unit = f" {meta['unit']}" if meta.get("unit") else ""
-    if "min" in meta and value < meta["min"]:
-        raise ScenarioError(f"{where}: expected >= {meta['min']}{unit}, got {value}")
-    if "max" in meta and value > meta["max"]:
-        raise ScenarioError(f"{where}: expected <= {meta['max']}{unit}, got {value}")
-    if "gt" in meta and value <= meta["gt"]:
-        raise ScenarioError(f"{where}: expected > {meta['gt']}{unit}, got {value}")
-
-
-def _convert(value: object, tp: object, meta: typing.Mapping, where: str) -> object:
-    if dataclasses.is_dataclass(tp):
-        if not isinstance(value, dict):
-            raise ScenarioError(f"{where}: expected {_type_name(tp)}, got {value!r}")
-        return _build(tp, value, where)
-    if typing.get_origin(tp) is tuple:
-        args = typing.get_args(tp)
-        if not isinstance(value, list) or len(value) != len(args):
-            raise ScenarioError(f"{where}: expected {_type_name(tp)}, got {value!r}")
-        items = tuple(_convert_scalar(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args, strict=True)))
-        for i, item in enumerate(items):
-            _check_bounds(item, meta, f"{where}[{i}]")
-        return items
-    converted = _convert_scalar(value, tp, where)
-    if isinstance(converted, int | float) and not isinstance(converted, bool):
-        _check_bounds(converted, meta, where)
-    return converted
-
-
-def _build(cls: type, table: dict, where: str) -> object:
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    prefix = f"{where}." if where else ""
-    unknown = sorted(set(table) - set(fields))
-    if unknown:
-        known = ", ".join(sorted(fields))
-        raise ScenarioError(f"{prefix}{unknown[0]}: unknown key (known keys here: {known})")
-    kwargs = {}
-    for name, f in fields.items():
-        key = f"{prefix}{name}"
-        if name not in table:
-            has_default = f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
-            if not has_default:
-                raise ScenarioError(f"{key}: missing key (expected {_type_name(hints[name])})")
+def _world_table(name: str, table: dict, config: FieldConfig) -> dict:
+    """A world table with the values the field sets filled in (and not written twice)."""
+    if not isinstance(table, dict):
+        raise ConfigError(f"{name}: expected a table [{WORLD[name].__name__}], got {table!r}")
+    out = dict(table)
+    for (world, key), (section, field_key) in FROM_FIELD.items():
+        if world != name:
             continue
-        kwargs[name] = _convert(table[name], hints[name], f.metadata, key)
+        if key in table:
+            raise ConfigError(f"{name}.{key}: set by {section}.{field_key} (the field configuration), not here")
+        out[key] = getattr(getattr(config, section), field_key)
+    return out
+
+
+def scenario_from_table(table: dict, source: str = "<string>") -> Scenario:
+    """Validate a parsed scenario file into a :class:`Scenario`; errors start with ``source``."""
+    config = parse_field(table, source, SCENARIO_WORLD_TABLES)
     try:
-        return cls(**kwargs)
+        world = {}
+        for name, cls in WORLD.items():  # a table whose keys all come from the field may be left out
+            world[name] = build(cls, _world_table(name, table.get(name, {}), config), name)
+        return Scenario(config, **world)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
     except ValueError as exc:
-        raise ScenarioError(f"{where or 'scenario'}: {exc}") from None
+        raise ConfigError(f"{source}: scenario: {exc}") from None
 
 
 def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     """Validate TOML text into a :class:`Scenario`; errors start with ``source``."""
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
-    try:
-        return _build(Scenario, table, "")
-    except ScenarioError as exc:
-        raise ScenarioError(f"{source}: {exc}") from None
+    return scenario_from_table(parse_toml(text, source), source)
 
 
 def load_scenario_file(path: str | os.PathLike) -> Scenario:
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
-    scenario = parse_scenario(text, str(path))
+    scenario = scenario_from_table(read_toml(path), str(path))
     if scenario.name != path.stem:
         raise ScenarioError(f"{path}: name: expected {path.stem!r} (the file stem), got {scenario.name!r}")
     return scenario
@@ -210,35 +144,26 @@ def load_scenario_file(path: str | os.PathLike) -> Scenario:
 
 def search_dirs(extra: typing.Iterable[str | os.PathLike] = ()) -> list[Path]:
     """The folders searched for scenarios: user folders first, then the built-in catalog."""
-    dirs = [Path(d) for d in extra]
-    env = os.environ.get(SCENARIO_PATH_ENV, "")
-    dirs += [Path(d) for d in env.split(os.pathsep) if d]
-    dirs.append(BUILTIN_DIR)
-    return dirs
+    return search_path(extra, SCENARIO_PATH_ENV, BUILTIN_DIR)
 
 
 def scenario_files(extra: typing.Iterable[str | os.PathLike] = ()) -> dict[str, Path]:
     """Scenario name -> file; a user folder's file shadows a built-in one of the same name."""
-    found: dict[str, Path] = {}
-    for d in search_dirs(extra):
-        if not d.is_dir():
-            raise ScenarioError(f"{d}: scenario folder does not exist")
-        for path in sorted(d.glob("*.toml")):
-            found.setdefault(path.stem, path)
-    return found
+    return toml_files(search_dirs(extra))
+
+
+def scenario_path(ref: str, extra_dirs: typing.Iterable[str | os.PathLike] = ()) -> Path:
+    """The file of a scenario given by name (``s3``), versioned id (``s3-v1``) or path."""
+    return find_file(ref if is_path(ref) else ref.partition("-v")[0], search_dirs(extra_dirs), "scenario")
 
 
 def load_scenario(ref: str, extra_dirs: typing.Iterable[str | os.PathLike] = ()) -> Scenario:
     """Load a scenario by name (``s3``), by versioned id (``s3-v1``) or by file path."""
-    if ref.endswith(".toml") or os.sep in ref:
-        return load_scenario_file(ref)
-    files = scenario_files(extra_dirs)
-    name, _, version = ref.partition("-v")
-    if name not in files:
-        raise ScenarioError(f"unknown scenario {ref!r}; known: {', '.join(sorted(files))}")
-    scenario = load_scenario_file(files[name])
+    path = scenario_path(ref, extra_dirs)
+    scenario = load_scenario_file(path)
+    version = "" if is_path(ref) else ref.partition("-v")[2]
     if version and version != str(scenario.version):
-        raise ScenarioError(f"{files[name]}: asked for {ref!r}, but the catalog holds {scenario.id!r}")
+        raise ScenarioError(f"{path}: asked for {ref!r}, but the catalog holds {scenario.id!r}")
     return scenario
 
 

@@ -1,20 +1,32 @@
-"""The ``osl`` command: one entry point for scenarios, simulation, missions and reports."""
+"""The ``osl`` command: one entry point for scenarios, simulation, missions and reports.
+
+``osl mission`` is the boat's program: for it the dispatcher loads the boat app
+(``autonomy.app.mission``) and nothing of the simulator; every other command is the simulator's.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
-from rich.console import Console
-from rich.table import Table
-
-from scenarios import catalog, compare, mission_app, plume_plot, run_app, sitl_app, tree_picture
+from autonomy.app import mission as mission_app
+from autonomy.tomlconfig import ConfigError, find_file, is_path, search_path
 
 Handler = Callable[[argparse.Namespace], int]
+BUILTIN_CATALOG = Path(__file__).with_name("catalog")  # scenarios.catalog.BUILTIN_DIR, without loading it
+SCENARIO_PATH_ENV = "OSL_SCENARIO_PATH"
+BOAT_COMMANDS = frozenset({"mission"})
+
 
 
 def _scenarios_list(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from scenarios import catalog
+
     table = Table(title="Scenarios")
     for column in ("id", "title", "source", "flow", "start"):
         table.add_column(column)
@@ -30,6 +42,11 @@ def _scenarios_list(args: argparse.Namespace) -> int:
 
 
 def _scenarios_show(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from scenarios import catalog
+
     s = catalog.load_scenario(args.scenario, args.scenario_dir)
     table = Table(title=f"{s.id}: {s.title}")
     table.add_column("key", no_wrap=True)
@@ -46,14 +63,20 @@ def _scenarios_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(boat_only: bool = False) -> argparse.ArgumentParser:
+    """The whole ``osl`` parser; ``boat_only``: just ``osl mission`` (what the boat loads)."""
     parser = argparse.ArgumentParser(
         prog="osl", description="Odour source localisation with an autonomous surface vehicle: "
         "scenarios, simulation, SITL missions and the paper's campaigns.")
     parser.add_argument("--scenario-dir", action="append", default=[], metavar="DIR",
                         help="a folder of extra scenario TOML files (repeatable; also "
-                        f"${catalog.SCENARIO_PATH_ENV})")
+                        f"${SCENARIO_PATH_ENV})")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    mission_app.add_parser(sub, " (a name is looked up in the scenario folders)")
+    if boat_only:
+        return parser
+    from scenarios import compare, demo_app, plume_plot, run_app, sitl_app, tree_picture
 
     scen = sub.add_parser("scenarios", help="list and show the scenario catalog")
     scen_sub = scen.add_subparsers(dest="action", required=True, metavar="ACTION")
@@ -65,18 +88,35 @@ def build_parser() -> argparse.ArgumentParser:
     plume_plot.add_parser(sub)
     sitl_app.add_parser(sub)
     run_app.add_parsers(sub)
-    mission_app.add_parsers(sub)
+    demo_app.add_parsers(sub)
     compare.add_parser(sub)
     tree_picture.add_parser(sub)
     return parser
 
 
+def _command(argv: Sequence[str]) -> str | None:
+    """The subcommand named in ``argv`` (the first word that is not a global option or its value)."""
+    words = iter(argv)
+    for word in words:
+        if word == "--scenario-dir":
+            next(words, None)
+        elif not word.startswith("-"):
+            return word
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    boat = _command(argv) in BOAT_COMMANDS
+    args = build_parser(boat_only=boat).parse_args(argv)
     handler: Handler = args.handler
     try:
+        if args.command == "mission":
+            ref = args.field if is_path(args.field) else args.field.partition("-v")[0]
+            folders = search_path(args.scenario_dir, SCENARIO_PATH_ENV, BUILTIN_CATALOG)
+            args.field_path = find_file(ref, folders, "field file or scenario")
         return handler(args)
-    except catalog.ScenarioError as exc:
+    except ConfigError as exc:
         print(f"osl: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

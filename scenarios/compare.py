@@ -30,14 +30,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-COMPARED = (("success", "Success"), ("outcome", "Outcome"), ("search_time_s", "Search time (s)"),
-            ("travelled_distance_m", "Travelled distance (m)"), ("distance_ratio", "Distance ratio"),
-            ("localisation_error_m", "Localisation error (m)"),
-            ("first_detection_distance_m", "Dist. to source, first detection (m)"),
-            ("first_detection_time_s", "Time of first detection (s)"), ("decisions", "Decisions (n)"),
-            ("behaviour_switches", "Behaviour switches (n)"), ("crossflow_decisions", "Crossflow decisions (n)"),
-            ("source_directed_decisions", "Source directed decisions (n)"), ("detections_n", "Detections (n)"),
-            ("samples_n", "Samples (n)"))
+from autonomy import measures
+from autonomy.measures import MEASURES
+
+COMPARED = tuple((key, MEASURES[key].heading) for key in measures.COMPARED)
 ALIGN_TOLERANCE_S = 0.005  # half a physics tick: the in-process start is the arm time rounded to the tick
 HEADER = "| Measure | SITL | in-process dynamic | Δ (SITL − dynamic) |\n|---|---|---|---|"
 
@@ -137,8 +133,8 @@ def run_dynamic(scenario, strategy: str, seed: int, out: Path, start_s: float = 
     ``out/trajectory.csv``; returns the episode."""
     import numpy as np
 
+    from autonomy.seeding import EpisodeSeed
     from scenarios.episode import simulate
-    from scenarios.seeding import EpisodeSeed
 
     episode = simulate(scenario, strategy, EpisodeSeed(seed, 0, 0), mode="dynamic", start_s=start_s)
     episode.measures.update(strategy=strategy, scenario_id=scenario.id, seed=seed, mode="dynamic",

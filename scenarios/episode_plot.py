@@ -49,8 +49,8 @@ def plot_episode(episode: Episode, path: str | Path) -> Path:
     ax.plot(*m["start_xy"], "o", c="tab:blue", ms=8, label="start")
     ax.plot(*m["estimate_xy"], "x", c="k", ms=10, mew=2, label="estimate")
     ax.plot(*m["source_xy"], "*", c="tab:red", ms=16, label="source")
-    if s.source.exclusion_radius_m > 0:
-        ax.add_patch(plt.Circle(m["source_xy"], s.source.exclusion_radius_m, fill=False, ec="tab:red", ls=":"))
+    if s.exclusion_radius_m > 0:
+        ax.add_patch(plt.Circle(m["source_xy"], s.exclusion_radius_m, fill=False, ec="tab:red", ls=":"))
     ax.set(xlim=(d.x_min_m, d.x_max_m), ylim=(d.y_min_m, d.y_max_m), xlabel="x east (m)", ylabel="y north (m)",
            aspect="equal")
     ax.set_title(f"{s.id} {episode.strategy} ({episode.mode}), seed {episode.seed.campaign_seed}: "

@@ -18,9 +18,9 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
+from autonomy.seeding import EpisodeSeed
 from scenarios import catalog
 from scenarios.catalog import Scenario
-from scenarios.seeding import EpisodeSeed
 from vehicle_model import plume as pl
 
 REGIMES = ("s1", "s2", "s3")

@@ -18,13 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
+from autonomy.measures import MEASURES, TABLE2
 from scenarios.records import RECORDS_FILE, Record, load_records
 
-METRICS: tuple[tuple[str, str], ...] = (
-    ("search_time_s", "Total Search Time (s)"),
-    ("travelled_distance_m", "Traveled Distance (m)"),
-    ("distance_ratio", "Distance Ratio"),
-)
+METRICS: tuple[tuple[str, str], ...] = tuple((key, MEASURES[key].heading) for key in TABLE2)
 STRATEGY_LETTERS = {"fast_cognitive": "F", "hybrid": "H", "silkworm": "S", "infotaxis": "I"}
 
 

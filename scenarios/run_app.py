@@ -9,18 +9,14 @@ import sys
 from rich.console import Console
 from rich.table import Table
 
+from autonomy.measures import MEASURES, SHOWN
+from autonomy.strategies.mission import STRATEGIES
 from scenarios import catalog
-
-STRATEGY_NAMES = ("hybrid", "fast_cognitive", "silkworm", "infotaxis")
-SHOWN = ("success", "outcome", "search_time_s", "movement_time_s", "computation_time_s", "travelled_distance_m",
-         "first_detection_distance_m", "distance_ratio", "localisation_error_m", "localisation_uncertainty_m",
-         "decisions", "behaviour_switches", "behaviour_continuations", "crossflow_decisions",
-         "source_directed_decisions", "compute_per_decision_ms", "failure")
 
 
 def _run(args: argparse.Namespace) -> int:
+    from autonomy.seeding import EpisodeSeed
     from scenarios.episode import simulate
-    from scenarios.seeding import EpisodeSeed
 
     scenario = catalog.load_scenario(args.scenario, args.scenario_dir)
     seed = EpisodeSeed(args.seed, args.scenario_index, args.run_index)
@@ -32,8 +28,7 @@ def _run(args: argparse.Namespace) -> int:
         table.add_column("measure", no_wrap=True)
         table.add_column("value")
         for key in SHOWN:
-            value = episode.measures[key]
-            table.add_row(key, f"{value:.2f}" if isinstance(value, float) else str(value))
+            table.add_row(MEASURES[key].heading, MEASURES[key].format(episode.measures[key]))
         Console().print(table)
     if args.plot:
         from scenarios.episode_plot import plot_episode
@@ -47,8 +42,8 @@ def _campaign(args: argparse.Namespace) -> int:
 
     spec = CampaignSpec(tuple(_split(args.scenarios)), tuple(_split(args.strategies)), args.runs, args.seed, args.mode)
     for name in spec.strategies:
-        if name not in STRATEGY_NAMES:
-            raise catalog.ScenarioError(f"--strategies: unknown strategy {name!r}; known: {', '.join(STRATEGY_NAMES)}")
+        if name not in STRATEGIES:
+            raise catalog.ScenarioError(f"--strategies: unknown strategy {name!r}; known: {', '.join(STRATEGIES)}")
     records = run_campaign(spec, args.out, workers=args.workers, dask_address=args.dask,
                            scenario_dirs=args.scenario_dir, progress=not args.quiet)
     print(f"{len(records)} records in {args.out}")
@@ -77,7 +72,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
 
     run = sub.add_parser("run", help="run one episode and print the paper's measures (optionally a picture)")
     run.add_argument("--scenario", default="s1")
-    run.add_argument("--strategy", choices=STRATEGY_NAMES, default="hybrid")
+    run.add_argument("--strategy", choices=tuple(STRATEGIES), default="hybrid")
     run.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     run.add_argument("--scenario-index", type=int, default=0, help="replay a campaign episode: its scenario index")
     run.add_argument("--run-index", type=int, default=0, help="replay a campaign episode: its run index")

@@ -29,22 +29,20 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
+from autonomy.seeding import EpisodeSeed
+from scenarios import worlds
 from scenarios.catalog import Scenario, load_scenario
-from scenarios.seeding import EpisodeSeed
-from sitl.autopilot import Autopilot, FenceCircle
+from scenarios.worlds import build_world
+from sitl.autopilot import FenceCircle
 from sitl.clock import SimClock
 from sitl.ezo import EzoEc
 from sitl.geo import LocalFrame
 from sitl.links import TlogWriter, open_link
 from sitl.mavlink_px4 import Px4Frontend
-from sitl.probe import ConductivityProbe
 from sitl.serial_ports import SensorBoard, open_sensor_port
 from sitl.server import SitlServer
-from sitl.world import Mooring, River, TruthLog, World
-from vehicle_model import plume as plume_model
 
-PHYSICS_RATE_HZ = 100.0
-GUIDANCE_RATE_HZ = 20.0
+PHYSICS_RATE_HZ = worlds.PHYSICS_RATE_HZ["dynamic"]
 DEFAULT_API = "udpout://127.0.0.1:14540"
 
 
@@ -53,16 +51,8 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
                scenario_fence: bool = True, boot_unix_s: float | None = None, bind: str | None = None) -> SitlServer:
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f"--speed must be > 0, got {speed}")
-    gens = EpisodeSeed(seed, 0, 0).generators()
-    state = plume_model.init_plume(scenario.domain, scenario.source, scenario.flow, scenario.plume, gens["plume"])
-    state = plume_model.spin_up(state, gens["plume"])
-    mooring = Mooring(River(state, gens["plume"], scenario.plume.dt_s))
-    start = (scenario.start.x_m, scenario.start.y_m, scenario.start.heading_rad)
-    autopilot = Autopilot(start=start, current_fn=mooring, physics_rate_hz=PHYSICS_RATE_HZ,
-                          guidance_rate_hz=GUIDANCE_RATE_HZ)
-    probe = ConductivityProbe(scenario.sensor, gens["sensor"])
-    truth = TruthLog(log_dir) if log_dir is not None else None
-    world = World(autopilot, mooring, probe, scenario.sensor.depth_m, PHYSICS_RATE_HZ, truth)
+    world = build_world(scenario, EpisodeSeed(seed, 0, 0), "dynamic", truth_dir=log_dir)
+    autopilot, probe = world.autopilot, world.probe
     world.advance(1)  # the first step loads (or compiles) the numba kernels: before the clock starts
     frame = LocalFrame(scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m)
     tlog = TlogWriter(Path(log_dir) / "sitl.tlog") if log_dir is not None else None
@@ -77,19 +67,21 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
         if sensor_out:
             decimals = max(0, -math.floor(math.log10(scenario.sensor.resolution_uScm))) \
                 if scenario.sensor.resolution_uScm > 0 else 2
-            ezo = EzoEc(probe.read, default_interval_s=1.0 / scenario.sensor.rate_hz, decimals=decimals)
+            ezo = EzoEc(probe.read, default_interval_s=1.0 / scenario.field.probe.rate_hz, decimals=decimals)
             sensor = SensorBoard(open_sensor_port(sensor_out), ezo)
     except OSError:
         for link in frontend.links:
             link.transport.close()
         raise
-    if scenario_fence and scenario.source.exclusion_radius_m > 0:
-        frontend.preload_fence([FenceCircle(scenario.source.x_m, scenario.source.y_m,
-                                            scenario.source.exclusion_radius_m)])
+    if scenario_fence and scenario.platform is not None:
+        p = scenario.platform
+        frontend.preload_fence([FenceCircle(p.x_m, p.y_m, p.radius_m)])
     server = SitlServer(world, frontend, SimClock(PHYSICS_RATE_HZ, speed), sensor, tlog)
     if log_dir is not None:
         meta = {"scenario": scenario.id, "seed": seed, "speed": speed, "origin": asdict(scenario.origin),
-                "start": asdict(scenario.start), "source": asdict(scenario.source), "addresses": addresses(server)}
+                "start": asdict(scenario.start), "source": asdict(scenario.source),
+                "platform": None if scenario.platform is None else asdict(scenario.platform),
+                "addresses": addresses(server)}
         (Path(log_dir) / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
     return server
 

@@ -101,7 +101,7 @@ def tree_command(args: argparse.Namespace) -> int:
     scenario = catalog.load_scenario(args.scenario, args.scenario_dir)
     tree = create_tree(args.strategy, scenario.search, scenario.strategy)
     print(py_trees.display.ascii_tree(tree.root))
-    picture = draw_tree(tree.root, Path(args.out or f"tree-{args.strategy}.png"),
+    picture = draw_tree(tree.root, Path(args.out or f"runs/tree/tree-{args.strategy}.png"),
                         title=f"{tree.root.name} ({scenario.id})")
     dot = picture.with_suffix(".dot")
     dot.write_text(dot_text(tree.root), encoding="utf-8")
@@ -113,5 +113,6 @@ def add_parser(sub) -> None:
     p = sub.add_parser("tree", help="print a strategy's behaviour tree and draw it (PNG and .dot)")
     p.add_argument("--strategy", choices=sorted(STRATEGIES), default="hybrid")
     p.add_argument("--scenario", default="s3", help="scenario whose parameters configure the tree (default s3)")
-    p.add_argument("--out", metavar="PNG", help="picture path (default tree-STRATEGY.png); the .dot goes beside it")
+    p.add_argument("--out", metavar="PNG",
+                   help="picture path (default runs/tree/tree-STRATEGY.png); the .dot goes beside it")
     p.set_defaults(handler=tree_command)

@@ -38,10 +38,6 @@ class SensorSpec:
         """The water's conductivity for a tracer concentration (noise- and lag-free)."""
         return self.baseline_uScm + self.uScm_per_gpm3 * concentration_gpm3
 
-    def concentration_gpm3(self, conductivity_uScm: float) -> float:
-        """The inverse of :meth:`conductivity_uScm`: excess conductivity as concentration."""
-        return (conductivity_uScm - self.baseline_uScm) / self.uScm_per_gpm3
-
 
 class ConductivityProbe:
     """The probe's state: the lagged conductivity, advanced on the sim clock.

@@ -47,13 +47,6 @@ class Source:
     y_m: float = field(metadata=spec("source north position", "m"))
     depth_m: float = field(metadata=spec("release depth below the surface", "m", min=0))
     release_rate_gps: float = field(metadata=spec("release rate Q", "g/s", gt=0))
-    exclusion_radius_m: float = field(
-        default=0.0,
-        metadata=spec("radius of the no-go circle around the source (0: none)", "m", min=0),
-    )
-    radius_m: float = field(
-        default=1.0, metadata=spec("passing within this distance of the source counts as finding it", "m", gt=0)
-    )
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ import tty
 import pytest
 
 from autonomy.ezo_sensor import EzoConductivitySensor
+from autonomy.field import Probe
 from autonomy.ports import ConductivitySensor
 
 
@@ -43,7 +44,7 @@ def pty_device():
 def test_readings_become_concentration_above_baseline(pty_device):
     master, path = pty_device
     clock = Clock()
-    sensor = EzoConductivitySensor(path, clock=clock, baseline_uScm=45.0, uScm_per_gpm3=2.0, configure=False)
+    sensor = EzoConductivitySensor(path, clock=clock, calibration=Probe(0.5, 2.0, 45.0, 2.0), configure=False)
     assert isinstance(sensor, ConductivitySensor)
     with sensor:
         assert sensor.latest() is None
@@ -60,7 +61,7 @@ def test_readings_become_concentration_above_baseline(pty_device):
 
 def test_garbage_errors_and_replies_are_dropped_and_counted(pty_device):
     master, path = pty_device
-    with EzoConductivitySensor(path, clock=Clock(), baseline_uScm=45.0, uScm_per_gpm3=2.0, configure=False) as s:
+    with EzoConductivitySensor(path, clock=Clock(), calibration=Probe(0.5, 2.0, 45.0, 2.0), configure=False) as s:
         os.write(master, b"\xff\xfe\x00junk\r*ER\r*OK\r?i,EC,2.16\rnan\r-5\r" + b"x" * 300 + b"12.5\r50.0\r")
         assert _wait(lambda: s.stats.readings == 1)
         assert s.latest().concentration_gpm3 == pytest.approx(2.5)
@@ -70,7 +71,7 @@ def test_garbage_errors_and_replies_are_dropped_and_counted(pty_device):
 
 def test_turns_continuous_mode_on_when_it_is_off(pty_device):
     master, path = pty_device
-    with EzoConductivitySensor(path, clock=Clock(), baseline_uScm=45.0, uScm_per_gpm3=2.0):
+    with EzoConductivitySensor(path, clock=Clock(), calibration=Probe(0.5, 2.0, 45.0, 2.0)):
         assert _wait(lambda: b"C,?\r" in os.read(master, 64))
         os.write(master, b"?C,0\r*OK\r")
         got = b""
@@ -86,7 +87,7 @@ def test_turns_continuous_mode_on_when_it_is_off(pty_device):
 def test_silent_sensor_is_detected(pty_device):
     master, path = pty_device
     clock = Clock()
-    with EzoConductivitySensor(path, clock=clock, baseline_uScm=45.0, uScm_per_gpm3=2.0, silent_after_s=3.0,
+    with EzoConductivitySensor(path, clock=clock, calibration=Probe(0.5, 2.0, 45.0, 2.0), silent_after_s=3.0,
                                configure=False) as s:
         assert not s.is_silent()
         clock.t += 3.5
@@ -101,8 +102,8 @@ def test_socket_url():
     server.bind(("127.0.0.1", 0))
     server.listen(1)
     port = server.getsockname()[1]
-    with EzoConductivitySensor(f"socket://127.0.0.1:{port}", clock=Clock(), baseline_uScm=0.0,
-                               uScm_per_gpm3=2.0, configure=False) as s:
+    with EzoConductivitySensor(f"socket://127.0.0.1:{port}", clock=Clock(),
+                               calibration=Probe(0.5, 2.0, 0.0, 2.0), configure=False) as s:
         conn, _ = server.accept()
         conn.settimeout(5)
         conn.sendall(b"12.0\r")
@@ -114,7 +115,7 @@ def test_socket_url():
 
 def test_bad_url_names_it():
     with pytest.raises(ConnectionError, match="/dev/does-not-exist"):
-        EzoConductivitySensor("/dev/does-not-exist", clock=Clock(), baseline_uScm=0.0, uScm_per_gpm3=1.0).start()
+        EzoConductivitySensor("/dev/does-not-exist", clock=Clock(), calibration=Probe(0.5, 2.0, 0.0, 1.0)).start()
 
 
 class _ScriptedPort:
@@ -150,7 +151,7 @@ def test_the_reader_takes_what_is_waiting_instead_of_waiting_for_a_full_buffer(m
     # 10x SITL two readings arrived together and were stamped alike (the mission saw one of them).
     port = _ScriptedPort([b"46.0\r", b"47.0\r"])
     monkeypatch.setattr("serial.serial_for_url", lambda *a, **k: port)
-    with EzoConductivitySensor("loop://", clock=Clock(), baseline_uScm=45.0, uScm_per_gpm3=1.0,
+    with EzoConductivitySensor("loop://", clock=Clock(), calibration=Probe(0.5, 2.0, 45.0, 1.0),
                                configure=False) as s:
         assert _wait(lambda: s.stats.readings == 2)
         assert port.idle.wait(5.0)

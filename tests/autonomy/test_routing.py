@@ -48,7 +48,9 @@ class PointVehicle:
 
 
 def _drive(routed: RoutedVehicle, inner: PointVehicle, limit=2000):
+    """What the search runner does every tick: follow the route, then ask."""
     for _ in range(limit):
+        routed.follow()
         if routed.goal_reached():
             return True
         inner.step(0.2)
@@ -84,3 +86,18 @@ def test_hold_drops_the_route():
     routed.goto(20.0, 0.0)
     routed.hold()
     assert inner.goal is None and routed.goal_reached()
+
+
+def test_goal_reached_is_a_query():
+    inner = PointVehicle(-20.0, 0.0)
+    routed = RoutedVehicle(inner, ExclusionZone(0.0, 0.0, 2.0, margin_m=1.0))
+    routed.goto(20.0, 0.0)
+    assert len(routed.route.waypoints) > 2
+    first = inner.goal
+    while math.dist(inner.position_m(), first) > 0.1:
+        inner.step(0.2)
+    for _ in range(5):  # at the first waypoint: asking, however often, moves nothing on
+        assert not routed.goal_reached()
+    assert inner.goal == first and not routed.reached_zone
+    routed.follow()
+    assert inner.goal == routed.route.waypoints[1]

@@ -118,8 +118,8 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
         rows = list(csv.DictReader(f))
     armed = [(float(r["x_m"]), float(r["y_m"])) for r in rows if r["armed"] == "1"]
     assert armed
-    if s.source.exclusion_radius_m > 0:
-        assert _closest_approach_m(armed, s) > s.source.exclusion_radius_m + 0.4
+    if s.exclusion_radius_m > 0:
+        assert _closest_approach_m(armed, s) > s.exclusion_radius_m + 0.4
 
     # the .tlog on the wire agrees with the mission's own log
     messages = _tlog_messages(sitl.log / "sitl.tlog")
@@ -127,9 +127,9 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     assert any(c.command == MAV_CMD_COMPONENT_ARM_DISARM and c.param1 == 1 for c in commands)
     repositions = [c for c in commands if c.command == MAV_CMD_DO_REPOSITION]
     assert len(repositions) >= m["vehicle_commands"]["goto_location"] >= m["decisions"]
-    if s.source.exclusion_radius_m > 0:
+    if s.exclusion_radius_m > 0:
         fences = [msg for msg in messages if msg.get_type() == "MISSION_ITEM_INT" and msg.mission_type == 1]
-        assert fences and fences[-1].param1 == pytest.approx(s.source.exclusion_radius_m)
+        assert fences and fences[-1].param1 == pytest.approx(s.exclusion_radius_m)
     positions = [msg for msg in messages if msg.get_type() == "GLOBAL_POSITION_INT"]
     with (mission_dir / "trajectory.csv").open() as f:
         last = [row for row in csv.DictReader(f)][-1]
@@ -148,7 +148,7 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
         # < 0.1 m further in
         hull = [(x, y) for _, x, y in episode.trajectory]
         assert max(math.dist(a, b) for a, b in zip(hull, hull[1:], strict=False)) < 1.0
-        assert _closest_approach_m(hull, s) > s.source.exclusion_radius_m + 0.4
+        assert _closest_approach_m(hull, s) > s.exclusion_radius_m + 0.4
         text = write_comparison(tmp_path)
         assert text.startswith(f"### mission: {s.id} · {strategy} · seed {seed}")
         assert "| Localisation error (m) |" in text and "### Means over 1 mission" in text

@@ -45,7 +45,7 @@ SCENARIO = load_scenario("mondego")
 FRAME = LocalFrame(SCENARIO.origin.lat_deg, SCENARIO.origin.lon_deg, SCENARIO.origin.alt_m)
 START = (SCENARIO.start.x_m, SCENARIO.start.y_m)
 UPSTREAM = (START[0] + 20.0, START[1])  # the river runs towards -x
-FENCE = [(45.0, 6.0, 3.0), (SCENARIO.source.x_m, SCENARIO.source.y_m, SCENARIO.source.exclusion_radius_m)]
+FENCE = [(45.0, 6.0, 3.0), (SCENARIO.source.x_m, SCENARIO.source.y_m, SCENARIO.exclusion_radius_m)]
 NAV_ACC_RAD = 1.0
 
 
@@ -199,7 +199,7 @@ def test_params_get_and_set(drone):
 
 def test_fence_upload_and_download(drone):
     preloaded = drone.geofence.download_geofence()
-    assert [c.radius for c in preloaded.circles] == [pytest.approx(SCENARIO.source.exclusion_radius_m)]
+    assert [c.radius for c in preloaded.circles] == [pytest.approx(SCENARIO.exclusion_radius_m)]
     circles = []
     for cx, cy, r in FENCE:
         lat, lon, _ = FRAME.to_geodetic(cx, cy)

@@ -90,7 +90,7 @@ def test_report_table_matches_the_records(tmp_path):
     t2 = report.table2(records)
     hybrid = [r for r in records if r["strategy"] == "hybrid"]
     dist = report.stat([r["travelled_distance_m"] for r in hybrid])
-    assert t2["hybrid"]["Traveled Distance (m)"] == dist
+    assert t2["hybrid"]["Total travel distance (m)"] == dist
     import numpy as np
 
     assert dist.mean == pytest.approx(np.mean([r["travelled_distance_m"] for r in hybrid]))
@@ -98,7 +98,7 @@ def test_report_table_matches_the_records(tmp_path):
     assert t2["hybrid"]["Success Rate (%)"].mean == pytest.approx(np.mean(rates))
     path = report.write_report(tmp_path)
     text = path.read_text()
-    assert str(t2["hybrid"]["Traveled Distance (m)"]) in text
+    assert str(t2["hybrid"]["Total travel distance (m)"]) in text
     assert (tmp_path / "statistics.png").stat().st_size > 10_000
     assert (tmp_path / "trajectories.png").stat().st_size > 10_000
 

@@ -39,7 +39,7 @@ def test_mondego_describes_the_field_site():
     assert (d.x_max_m - d.x_min_m, d.y_max_m - d.y_min_m, d.depth_m) == (100.0, 60.0, 2.0)
     assert (s.flow.speed_min_mps, s.flow.speed_max_mps) == (1.0, 2.0)
     assert s.sensor.baseline_uScm == 45.0
-    assert s.source.exclusion_radius_m == 2.0
+    assert s.exclusion_radius_m == 2.0
     assert 35.0 <= s.source.x_m - s.start.x_m <= 45.0
     assert s.search.likelihood == "gaussian" and s.search.sigma_m_gpm3 == 0.5  # matched to the site's readings
     assert s.search.roughening_floor == 0.05  # keeps the sharp likelihood from emptying the cloud
@@ -77,8 +77,8 @@ def test_missing_section(tmp_path):
 
 
 def test_wrong_type(tmp_path):
-    msg = _bad(tmp_path, S1_TEXT.replace("depth_m = 3.0", 'depth_m = "deep"'))
-    assert "domain.depth_m: expected a number" in msg
+    msg = _bad(tmp_path, S1_TEXT.replace("water_depth_m = 3.0", 'water_depth_m = "deep"'))
+    assert "site.water_depth_m: expected a number" in msg
 
 
 def test_integer_field_refuses_a_float(tmp_path):
@@ -127,7 +127,7 @@ def test_unknown_scenario_lists_known():
 
 
 def test_missing_folder(tmp_path):
-    with pytest.raises(ScenarioError, match="scenario folder does not exist"):
+    with pytest.raises(ScenarioError, match="folder does not exist"):
         catalog.list_scenarios([tmp_path / "absent"])
 
 
@@ -146,3 +146,29 @@ def test_unknown_likelihood_is_refused(tmp_path):
 def test_the_paper_scenarios_keep_the_gaussian_likelihood():
     for name in ("s1", "s2", "s3"):
         assert catalog.load_scenario(name).search.likelihood == "gaussian"
+
+
+def test_the_world_is_built_to_the_field_description():
+    s = catalog.load_scenario("mondego")
+    f = s.field
+    assert s.domain.depth_m == f.site.water_depth_m and s.source.depth_m == f.site.release_depth_m
+    assert (s.sensor.depth_m, s.sensor.rate_hz) == (f.probe.depth_m, f.probe.rate_hz)
+    assert (s.platform.x_m, s.platform.y_m) == (s.source.x_m, s.source.y_m)
+    # the SITL's probe (truth -> reading) and the boat's calibration (reading -> concentration) agree
+    assert f.probe.concentration_gpm3(s.sensor.conductivity_uScm(12.5)) == pytest.approx(12.5)
+
+
+def test_a_world_value_the_field_sets_is_not_written_twice(tmp_path):
+    text = S1_TEXT.replace("y_max_m = 40.0\n", "y_max_m = 40.0\ndepth_m = 3.0\n", 1)
+    assert "domain.depth_m: set by site.water_depth_m" in _bad(tmp_path, text)
+
+
+def test_the_platform_is_where_the_source_is(tmp_path):
+    text = (catalog.BUILTIN_DIR / "mondego.toml").read_text().replace("[platform]          # the release platform's "
+                                                                      "exclusion circle (the source is released "
+                                                                      "from it)\nx_m = 75.0", "[platform]\nx_m = 70.0")
+    assert "must be the source's position" in _bad(tmp_path, text, name="mondego")
+
+
+def test_an_unknown_table_is_refused(tmp_path):
+    assert "plumes: unknown key (known keys here:" in _bad(tmp_path, S1_TEXT + "\n[plumes]\nx = 1\n")

@@ -36,4 +36,4 @@ def test_show_bad_file_reports_file_and_key(tmp_path, capsys):
     (tmp_path / "s1.toml").write_text(text)
     assert main(["--scenario-dir", str(tmp_path), "scenarios", "show", "s1"]) == 2
     err = capsys.readouterr().err
-    assert str(tmp_path / "s1.toml") in err and "domain.depht_m: unknown key" in err
+    assert str(tmp_path / "s1.toml") in err and "site.water_depht_m: unknown key" in err

@@ -32,9 +32,9 @@ def test_one_mission_side_by_side_with_differences():
     assert text.startswith("### seed 1\n")
     assert _row(text, "Success") == ["yes", "yes", ""]
     assert _row(text, "Outcome") == ["reached_exclusion", "reached_exclusion", ""]
-    assert _row(text, "Search time (s)") == ["160.50", "150.25", "+10.25"]
-    assert _row(text, "Travelled distance (m)") == ["80.00", "74.00", "+6.00"]
-    assert _row(text, "Decisions (n)") == ["4", "2", "+2"]
+    assert _row(text, "Total search time (s)") == ["160.50", "150.25", "+10.25"]
+    assert _row(text, "Total travel distance (m)") == ["80.00", "74.00", "+6.00"]
+    assert _row(text, "Total decisions (n)") == ["4", "2", "+2"]
     assert _row(text, "Detections (n)") == ["3", "7", "-4"]
     for _key, label in COMPARED[2:]:  # every numeric measure has a row in both tables
         assert _row(text, label, 0) and _row(text, label, 1)
@@ -47,7 +47,7 @@ def test_means_over_missions_count_what_each_side_has():
     assert "### Means over 2 missions" in text
     assert _row(text, "Success rate", 2) == ["50 %", "100 %", ""]
     assert _row(text, "Outcomes", 2) == ["reached_exclusion ×1, time_cap ×1", "reached_exclusion ×2", ""]
-    assert _row(text, "Decisions (n)", 2) == ["7.00", "2.00", "+5.00"]
+    assert _row(text, "Total decisions (n)", 2) == ["7.00", "2.00", "+5.00"]
     assert _row(text, "Localisation error (m)", 2) == ["10.75", "1.50", "+9.25"]
     # the failed SITL mission never detected: its mean is over one mission, Δ over one pair
     assert _row(text, "Distance ratio", 2) == ["16.00 (1 of 2)", "14.80", "+1.20 (1 of 2 pairs)"]

@@ -33,7 +33,7 @@ def test_the_two_services_meet_on_the_same_ports():
     mav_port = sitl.mavlink[0].rsplit(":", 1)[1]
     assert mission.connect == f"udpout://sitl:{mav_port}"
     assert mission.sensor == f"socket://sitl:{sitl.sensor_out.rsplit(':', 1)[1]}"
-    assert sitl.scenario == mission.scenario
+    assert sitl.scenario == mission.field  # the mission flies the field part of the SITL's scenario
 
 
 def test_dockerfile_installs_the_project_and_runs_osl():

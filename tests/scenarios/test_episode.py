@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
+from autonomy.seeding import EpisodeSeed
 from scenarios import catalog
 from scenarios.cli import main
 from scenarios.episode import ROUTING_MARGIN_M, build_world, run_episode, simulate
-from scenarios.seeding import EpisodeSeed
 from sitl.probe import ConductivityProbe
 
 TIMING = ("computation_time_s", "search_time_s", "compute_per_decision_ms")
@@ -47,10 +47,10 @@ def test_measures_follow_their_definitions(mode):
     assert first[3] >= s.search.tau_d_gpm3
     assert m["first_detection_distance_m"] == pytest.approx(math.dist(first[1:3], m["source_xy"]))
     assert m["localisation_error_m"] == pytest.approx(math.dist(m["estimate_xy"], m["source_xy"]))
-    assert m["localisation_error_m"] < s.source.exclusion_radius_m + 1.0 + 0.5  # the goal was inside the circle
+    assert m["localisation_error_m"] < s.exclusion_radius_m + 1.0 + 0.5  # the goal was inside the circle
     # the hull never enters the exclusion circle
     clearance = np.hypot(ep.trajectory[:, 1] - s.source.x_m, ep.trajectory[:, 2] - s.source.y_m).min()
-    assert clearance > s.source.exclusion_radius_m
+    assert clearance > s.exclusion_radius_m
 
 
 def test_dynamic_boat_feels_the_river():
@@ -62,7 +62,7 @@ def test_dynamic_boat_feels_the_river():
 
 def test_time_cap_ends_the_episode_as_a_failure():
     s = catalog.load_scenario("s3")
-    s = dataclasses.replace(s, caps=dataclasses.replace(s.caps, time_s=30.0))
+    s = s.with_field(caps=dataclasses.replace(s.caps, time_s=30.0))
     m = simulate(s, "silkworm", EpisodeSeed(0, 0, 0), "kinematic").measures
     assert m["outcome"] == "time_cap" and not m["success"]
     assert 30.0 <= m["movement_time_s"] < 31.0
@@ -70,7 +70,7 @@ def test_time_cap_ends_the_episode_as_a_failure():
 
 def test_distance_cap_ends_the_episode_as_a_failure():
     s = catalog.load_scenario("s3")
-    s = dataclasses.replace(s, caps=dataclasses.replace(s.caps, distance_m=10.0))
+    s = s.with_field(caps=dataclasses.replace(s.caps, distance_m=10.0))
     m = simulate(s, "silkworm", EpisodeSeed(0, 0, 0), "kinematic").measures
     assert m["outcome"] == "distance_cap" and not m["success"]
     assert 10.0 <= m["travelled_distance_m"] < 10.5
@@ -97,7 +97,7 @@ def test_reaching_the_exclusion_circle_reports_the_goal_that_was_inside_it(run):
     s = catalog.load_scenario("mondego")
     m = simulate(s, "hybrid", EpisodeSeed(0, 3, run), "kinematic").measures
     assert m["outcome"] == "reached_exclusion"
-    assert m["localisation_error_m"] <= s.source.exclusion_radius_m + ROUTING_MARGIN_M
+    assert m["localisation_error_m"] <= s.exclusion_radius_m + ROUTING_MARGIN_M
 
 
 def test_start_zero_is_the_default_episode_bit_for_bit():
@@ -111,7 +111,7 @@ def test_start_zero_is_the_default_episode_bit_for_bit():
 @pytest.mark.parametrize("mode", ["kinematic", "dynamic"])
 def test_the_world_runs_before_the_mission_and_the_measures_count_from_its_start(mode, monkeypatch):
     s = catalog.load_scenario("mondego")
-    s = dataclasses.replace(s, caps=dataclasses.replace(s.caps, time_s=5.0))
+    s = s.with_field(caps=dataclasses.replace(s.caps, time_s=5.0))
     spun_up_s = build_world(s, EpisodeSeed(2, 0, 0), mode).river.state.time_s
     reads = []
     original_read = ConductivityProbe.read

@@ -60,10 +60,6 @@ def test_time_must_not_run_backwards():
         probe.expose(4.0, 0.0)
 
 
-def test_concentration_inverse():
-    assert SENSOR.concentration_gpm3(SENSOR.conductivity_uScm(12.5)) == pytest.approx(12.5)
-
-
 def test_salinity_pss78():
     rt25 = 0.6766097 + 2.00564e-2 * 25 + 1.104259e-4 * 25**2 - 6.9698e-7 * 25**3 + 1.0031e-9 * 25**4
     assert salinity_psu(C35_15_uScm * rt25) == pytest.approx(35.0, abs=1e-4)

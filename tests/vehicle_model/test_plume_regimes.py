@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from autonomy.seeding import EpisodeSeed
 from scenarios.catalog import load_scenario
-from scenarios.seeding import EpisodeSeed
 from vehicle_model import plume as pl
 
 SECONDS = 600.0

@@ -25,8 +25,10 @@ def idw_map(samples: np.ndarray, xs: np.ndarray, ys: np.ndarray, power: float = 
     return value
 
 
-def plot_mission(result, domain, *, tau_d_gpm3: float, uScm_per_gpm3: float, out_dir: str | Path,
-                 title: str) -> list[Path]:
+def plot_mission(result, extent: tuple[float, float, float, float], *, tau_d_gpm3: float, uScm_per_gpm3: float,
+                 out_dir: str | Path, title: str) -> list[Path]:
+    """The pictures of ``result`` (an ``autonomy.search.SearchResult``) over ``extent`` =
+    (x_min, x_max, y_min, y_max) in local metres."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -60,7 +62,7 @@ def plot_mission(result, domain, *, tau_d_gpm3: float, uScm_per_gpm3: float, out
     ax.plot(*m["estimate_xy"], "x", c="k", ms=10, mew=2, label="estimate")
     if m["source_xy"]:
         ax.plot(*m["source_xy"], "*", c="tab:red", ms=16, label="source")
-    ax.set(xlim=(domain.x_min_m, domain.x_max_m), ylim=(domain.y_min_m, domain.y_max_m), aspect="equal",
+    ax.set(xlim=extent[:2], ylim=extent[2:], aspect="equal",
            xlabel="x east (m)", ylabel="y north (m)", title=title)
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
@@ -70,8 +72,8 @@ def plot_mission(result, domain, *, tau_d_gpm3: float, uScm_per_gpm3: float, out
 
     if len(samples):
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(14, 5))
-        xs = np.arange(domain.x_min_m, domain.x_max_m + IDW_STEP_M / 2, IDW_STEP_M)
-        ys = np.arange(domain.y_min_m, domain.y_max_m + IDW_STEP_M / 2, IDW_STEP_M)
+        xs = np.arange(extent[0], extent[1] + IDW_STEP_M / 2, IDW_STEP_M)
+        ys = np.arange(extent[2], extent[3] + IDW_STEP_M / 2, IDW_STEP_M)
         grid = idw_map(samples, xs, ys) * uScm_per_gpm3
         image = a1.imshow(grid, origin="lower", extent=(xs[0], xs[-1], ys[0], ys[-1]), cmap="viridis")
         fig.colorbar(image, ax=a1, shrink=0.8, label="excess conductivity (µS/cm)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenarios.seeding import CHILDREN, EpisodeSeed
+from autonomy.seeding import CHILDREN, EpisodeSeed
 
 
 def test_same_key_same_streams():

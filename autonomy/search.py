@@ -1,0 +1,190 @@
+"""The one search loop: tick the strategy's tree on the ports until the end-of-search rule.
+
+Every way of flying a search runs this loop: the in-process episode (``scenarios.episode``: the
+world stepped one sensor period per tick, the mission clock its sim time) and the boat app
+(``autonomy.app``: MAVSDK and the probe, the mission clock the autopilot's). What differs is only
+``wait``, the caller's way of letting the mission clock reach the next tick (stepping the world, or
+waiting on the link), and what it may report instead (the link lost, the operator's stop).
+
+Each tick: follow the exclusion route (:meth:`RoutedVehicle.follow`), tick the tree, log the
+position and the newest sample on the mission clock (time since the search started), and apply the
+end-of-search rule (:func:`end_of_search`). At the end the boat holds, and the paper's measures are
+derived from the log and the decision record (:func:`autonomy.measures.measures`).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from autonomy.config import Caps, SearchParams, StrategyParams
+from autonomy.exclusion import ExclusionZone
+from autonomy.measures import measures
+from autonomy.mission_log import MissionLog
+from autonomy.ports import ConductivitySensor, Point, Sample, Vehicle
+from autonomy.routing import RoutedVehicle
+from autonomy.strategies.mission import Mission, MissionStatus
+
+
+class Outcome(enum.StrEnum):
+    """How a search ended. Success is judged from it (:func:`judge`)."""
+
+    DECLARED = "declared"  # the tree declared a source position
+    TREE_FAILED = "tree_failed"  # no behaviour could act (e.g. no new sample for too long)
+    REACHED_EXCLUSION = "reached_exclusion"  # arrived at the exclusion circle with a goal inside it
+    PASSED_OVER = "passed_over"  # within the pass radius of the (known) source
+    TIME_CAP = "time_cap"
+    DISTANCE_CAP = "distance_cap"
+    LOST_LINK = "lost_link"  # the mission clock stopped (``wait`` said so)
+    STOPPED = "stopped"  # the operator's stop (SIGTERM)
+    INTERRUPTED = "interrupted"  # Ctrl-C
+
+    @property
+    def found(self) -> bool:
+        """The search ended at the source without a declaration to judge."""
+        return self in (Outcome.PASSED_OVER, Outcome.REACHED_EXCLUSION)
+
+
+@dataclass(frozen=True)
+class Truth:
+    """Where the source really is, when the search is scored against it (simulation, or a field
+    trial with a known release point)."""
+
+    source_xy: Point
+    pass_radius_m: float  # passing within this distance of the source finds it
+    success_radius_m: float  # a declaration within this distance of the source succeeds
+
+
+@dataclass
+class SearchResult:
+    outcome: Outcome
+    measures: dict[str, Any]
+    log: MissionLog
+    mission: Mission
+    belief: Any
+    zone: ExclusionZone | None
+    routed: RoutedVehicle
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+Wait = Callable[[float], Outcome | None]
+"""``wait(until_s)``: return once the vehicle's clock has reached ``until_s`` (None), or the reason
+it will not (an :class:`Outcome`, e.g. LOST_LINK or STOPPED)."""
+
+
+def run_search(vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, search: SearchParams,
+               strategy_params: StrategyParams, belief: Any, *, zone: ExclusionZone | None, wait: Wait,
+               tick_period_s: float, caps: Caps, truth: Truth | None = None, trajectory_period_s: float = 1.0,
+               on_tick: Callable[[MissionLog, Mission], None] | None = None) -> SearchResult:
+    """Fly one search with ``strategy`` on a connected, armed ``vehicle`` to its end.
+
+    The mission clock is ``vehicle.time_s`` minus its value now; samples are logged on it. Whatever
+    ends the search the mission stops and the boat is told to hold; on Ctrl-C the measures are those
+    of everything recorded until then; any other exception propagates after the hold.
+    """
+    routed = RoutedVehicle(vehicle, zone)
+    mission = Mission(strategy, routed, sensor, belief, search, strategy_params, cpu_clock=cpu_clock)
+    log = MissionLog(search.tau_d_gpm3, trajectory_period_s)
+    start_s = vehicle.time_s
+    log.observe(0.0, *vehicle.position_m(), None)
+    outcome: Outcome | None = None
+    next_tick_s = start_s + tick_period_s
+    try:
+        while outcome is None:
+            outcome = wait(next_tick_s)
+            if outcome is not None:
+                break
+            next_tick_s += tick_period_s
+            routed.follow()
+            status = mission.tick()
+            log.observe(vehicle.time_s - start_s, *vehicle.position_m(), _on_mission_clock(sensor.latest(), start_s))
+            if on_tick is not None:
+                on_tick(log, mission)
+            outcome = end_of_search(status, routed, log, caps, truth)
+    except KeyboardInterrupt:
+        outcome = Outcome.INTERRUPTED
+    finally:
+        hold_error = _stop(mission, routed)
+    here = routed.zone_goal if outcome is Outcome.REACHED_EXCLUSION else log.position_m
+    estimate, uncertainty = final_estimate(outcome, mission, belief, here)
+    success = judge(outcome, estimate, truth)
+    result = measures(log, mission, outcome=outcome, success=success, estimate_xy=estimate, uncertainty_m=uncertainty,
+                      source_xy=None if truth is None else truth.source_xy)
+    if hold_error:
+        result["hold_error"] = hold_error
+    return SearchResult(outcome, result, log, mission, belief, zone, routed)
+
+
+def _on_mission_clock(sample: Sample | None, start_s: float) -> Sample | None:
+    return None if sample is None else Sample(sample.time_s - start_s, sample.concentration_gpm3)
+
+
+def _stop(mission: Mission, routed: RoutedVehicle) -> str | None:
+    """End the tree and hold the boat; the hold's error, if the link is gone."""
+    mission.stop()
+    try:
+        routed.hold()
+    except Exception as exc:  # the link may be gone; what was recorded is still returned
+        return str(exc)
+    return None
+
+
+def end_of_search(status: MissionStatus, routed: RoutedVehicle, log: MissionLog, caps: Caps,
+                  truth: Truth | None) -> Outcome | None:
+    """Why the search ends after this tick (None while it goes on): the tree declared or gave up, the
+    boat reached the exclusion circle with a goal inside it, it passed over the (known) source, or a
+    cap was hit."""
+    if status is MissionStatus.DECLARED:
+        return Outcome.DECLARED
+    if status is MissionStatus.FAILED:
+        return Outcome.TREE_FAILED
+    if routed.reached_zone:
+        return Outcome.REACHED_EXCLUSION
+    here = log.position_m
+    if truth is not None and here is not None and math.dist(here, truth.source_xy) <= truth.pass_radius_m:
+        return Outcome.PASSED_OVER
+    if log.time_s >= caps.time_s:
+        return Outcome.TIME_CAP
+    if log.travelled_m >= caps.distance_m:
+        return Outcome.DISTANCE_CAP
+    return None
+
+
+def final_estimate(outcome: Outcome, mission: Mission, belief: Any, here: Point | None) -> tuple[Point, float | None]:
+    """Where the search says the source is, and the belief's uncertainty U_t then.
+
+    Declared: the declared point. Passed over or arrived at the exclusion circle: ``here`` (the
+    agent's position, or the goal inside the circle it was heading for). Otherwise the belief's
+    weighted-mean estimate, or ``here`` without a belief.
+    """
+    uncertainty = mean = None
+    if belief is not None:
+        from autonomy.belief import metrics
+
+        uncertainty = float(metrics.uncertainty_m(belief))
+        mean = metrics.estimate_mean(belief)
+    here = (math.nan, math.nan) if here is None else here
+    if outcome is Outcome.DECLARED and mission.declared_source_m is not None:
+        x, y = mission.declared_source_m
+        return (float(x), float(y)), uncertainty
+    if outcome.found or mean is None:
+        return (float(here[0]), float(here[1])), uncertainty
+    return (float(mean[0]), float(mean[1])), uncertainty
+
+
+def judge(outcome: Outcome, estimate_xy: Point, truth: Truth | None) -> bool | None:
+    """Success as the paper counts it; None when a declaration cannot be judged (source unknown)."""
+    if outcome.found:
+        return True
+    if truth is None:
+        return None
+    return outcome is Outcome.DECLARED and math.dist(estimate_xy, truth.source_xy) <= truth.success_radius_m
+
+
+def cpu_clock() -> float:
+    """The processor time the paper's computation time is measured on."""
+    return time.process_time()
