@@ -41,8 +41,8 @@ M11, M22, M33, DU, DUU, DV, DVV, DR, DRR, ARM = range(10)
 class HullParams:
     """Rigid-body, added-mass and damping terms of the boat; damping coefficients are positive.
 
-    Sources: ``../shared/research/sitl-anchors.md`` section 3 (start values for this hull from
-    the ratios of Fossen's Otter USV in PythonVehicleSimulator, ``otter.py``) and two
+    Sources (``docs/vehicle.md``): start values for this hull from the ratios of Fossen's Otter USV
+    (PythonVehicleSimulator, ``otter.py``), scaled to the paper's 0.8 m x 0.6 m hull, and two
     calibrations: the surge damping gives 2.0 m/s at full T200 thrust at the 4S nominal 14.8 V
     (2 x 47.2 N = 10 * 2 + 18.6 * 2^2) and a cruise drag of about 9.7 N at 0.5 m/s, which with
     the hotel load puts the endurance at cruise in the paper's 6-8 h.

@@ -98,10 +98,16 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     s = catalog.load_scenario(scenario)
     sitl = sitl_factory(scenario, seed)
     mission_dir = tmp_path / "mission"
-    mission = subprocess.run(
-        _osl("mission", "--connect", f"udpin://127.0.0.1:{sitl.port}", "--sensor", sitl.sensor, "--strategy",
-             strategy, "--scenario", scenario, "--seed", str(seed), "--truth", "--log", str(mission_dir)),
-        capture_output=True, text=True, timeout=600)
+    modules = tmp_path / "modules.json"
+    args = ["mission", "--connect", f"udpin://127.0.0.1:{sitl.port}", "--sensor", sitl.sensor, "--strategy", strategy,
+            "--field", scenario, "--seed", str(seed), "--log", str(mission_dir)]
+    if s.platform is None:  # scored against the SITL's source (with a platform: the platform)
+        args += ["--truth", f"{s.source.x_m},{s.source.y_m}"]
+    # the boat's program as it runs, and what it loaded; a fresh numba cache: the first mission of an install
+    probe = (f"import json, sys; from scenarios.cli import main; code = main({args!r}); "
+             f"open({str(modules)!r}, 'w').write(json.dumps(sorted(sys.modules))); sys.exit(code)")
+    mission = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=600,
+                             env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "fresh-numba-cache")})
     summary = sitl.stop()
     assert mission.returncode == 0, mission.stdout + mission.stderr
     assert sitl.proc.returncode == 0
@@ -109,6 +115,11 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
 
     m = json.loads((mission_dir / "measures.json").read_text())
     assert m["success"], m
+    loaded = json.loads(modules.read_text())
+    assert not [name for name in loaded if name.split(".")[0] in ("sitl", "vehicle_model")]
+    assert [name for name in loaded if name.split(".")[0] == "scenarios"] == ["scenarios", "scenarios.cli"]
+    # the kernels compiled before the search (warm-up), not inside it (the paper's computation time)
+    assert m["warmup_s"] > m["computation_time_s"], m
     assert m["sensor_stats"]["readings"] > 0 and m["sensor_stats"]["bad_lines"] == 0
     for name in ("trajectory.png", "readings.png", "trajectory.csv", "samples.csv", "decisions.jsonl"):
         assert (mission_dir / name).stat().st_size > 0
@@ -163,7 +174,7 @@ def test_mission_reports_an_absent_autopilot(tmp_path):
 
 
 def test_table3_summarises_missions():
-    from scenarios.mission_app import table3
+    from autonomy.app.records import table3
 
     ms = [{"success": True, "travelled_distance_m": 40.0, "distance_ratio": 2.0},
           {"success": False, "travelled_distance_m": 80.0, "distance_ratio": None}]
