@@ -27,7 +27,7 @@ from autonomy.measures import measures
 from autonomy.mission_log import MissionLog
 from autonomy.ports import ConductivitySensor, Point, Sample, Vehicle
 from autonomy.routing import RoutedVehicle
-from autonomy.strategies.mission import Mission, MissionStatus
+from autonomy.strategies.mission import NAMESPACE, Mission, MissionStatus
 
 
 class Outcome(enum.StrEnum):
@@ -76,47 +76,75 @@ Wait = Callable[[float], Outcome | None]
 it will not (an :class:`Outcome`, e.g. LOST_LINK or STOPPED)."""
 
 
+class Search:
+    """One search, tick by tick: what :func:`run_search` loops over, and what a caller that steps
+    several searches in one world (``scenarios.episode.simulate_together``) drives itself.
+
+    ``Search(...)`` starts the search at the vehicle's current time; :meth:`tick` runs one tick (once
+    the mission clock has reached :attr:`next_tick_s`) and returns how the search ended, or None;
+    :meth:`finish` stops the tree, holds the boat and derives the measures.
+    """
+
+    def __init__(self, vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, search: SearchParams,
+                 strategy_params: StrategyParams, belief: Any, *, zone: ExclusionZone | None, tick_period_s: float,
+                 caps: Caps, truth: Truth | None = None, trajectory_period_s: float = 1.0,
+                 on_tick: Callable[[MissionLog, Mission], None] | None = None, namespace: str = NAMESPACE) -> None:
+        self.vehicle, self.sensor, self.belief = vehicle, sensor, belief
+        self.caps, self.truth, self.on_tick = caps, truth, on_tick
+        self.tick_period_s = tick_period_s
+        self.routed = RoutedVehicle(vehicle, zone)
+        self.mission = Mission(strategy, self.routed, sensor, belief, search, strategy_params, cpu_clock=cpu_clock,
+                               namespace=namespace)
+        self.log = MissionLog(search.tau_d_gpm3, trajectory_period_s)
+        self.start_s = vehicle.time_s
+        self.next_tick_s = self.start_s + tick_period_s
+        self.log.observe(0.0, *vehicle.position_m(), None)
+
+    def tick(self) -> Outcome | None:
+        """One tick: follow the route, tick the tree, log, apply the end-of-search rule."""
+        self.next_tick_s += self.tick_period_s
+        self.routed.follow()
+        status = self.mission.tick()
+        v = self.vehicle
+        self.log.observe(v.time_s - self.start_s, *v.position_m(), _on_mission_clock(self.sensor.latest(),
+                                                                                     self.start_s))
+        if self.on_tick is not None:
+            self.on_tick(self.log, self.mission)
+        return end_of_search(status, self.routed, self.log, self.caps, self.truth)
+
+    def finish(self, outcome: Outcome) -> SearchResult:
+        """Stop the tree, hold the boat, and the measures of everything recorded."""
+        hold_error = _stop(self.mission, self.routed)
+        here = self.routed.zone_goal if outcome is Outcome.REACHED_EXCLUSION else self.log.position_m
+        estimate, uncertainty = final_estimate(outcome, self.mission, self.belief, here)
+        success = judge(outcome, estimate, self.truth)
+        result = measures(self.log, self.mission, outcome=outcome, success=success, estimate_xy=estimate,
+                          uncertainty_m=uncertainty, source_xy=None if self.truth is None else self.truth.source_xy)
+        if hold_error:
+            result["hold_error"] = hold_error
+        return SearchResult(outcome, result, self.log, self.mission, self.belief, self.routed.zone, self.routed)
+
+
 def run_search(vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, search: SearchParams,
-               strategy_params: StrategyParams, belief: Any, *, zone: ExclusionZone | None, wait: Wait,
-               tick_period_s: float, caps: Caps, truth: Truth | None = None, trajectory_period_s: float = 1.0,
-               on_tick: Callable[[MissionLog, Mission], None] | None = None) -> SearchResult:
-    """Fly one search with ``strategy`` on a connected, armed ``vehicle`` to its end.
+               strategy_params: StrategyParams, belief: Any, *, wait: Wait, **options: Any) -> SearchResult:
+    """Fly one search with ``strategy`` on a connected, armed ``vehicle`` to its end (``options``:
+    those of :class:`Search`; ``zone``, ``tick_period_s`` and ``caps`` are required).
 
     The mission clock is ``vehicle.time_s`` minus its value now; samples are logged on it. Whatever
     ends the search the mission stops and the boat is told to hold; on Ctrl-C the measures are those
     of everything recorded until then; any other exception propagates after the hold.
     """
-    routed = RoutedVehicle(vehicle, zone)
-    mission = Mission(strategy, routed, sensor, belief, search, strategy_params, cpu_clock=cpu_clock)
-    log = MissionLog(search.tau_d_gpm3, trajectory_period_s)
-    start_s = vehicle.time_s
-    log.observe(0.0, *vehicle.position_m(), None)
+    run = Search(vehicle, sensor, strategy, search, strategy_params, belief, **options)
     outcome: Outcome | None = None
-    next_tick_s = start_s + tick_period_s
     try:
         while outcome is None:
-            outcome = wait(next_tick_s)
-            if outcome is not None:
-                break
-            next_tick_s += tick_period_s
-            routed.follow()
-            status = mission.tick()
-            log.observe(vehicle.time_s - start_s, *vehicle.position_m(), _on_mission_clock(sensor.latest(), start_s))
-            if on_tick is not None:
-                on_tick(log, mission)
-            outcome = end_of_search(status, routed, log, caps, truth)
+            outcome = wait(run.next_tick_s) or run.tick()
     except KeyboardInterrupt:
         outcome = Outcome.INTERRUPTED
-    finally:
-        hold_error = _stop(mission, routed)
-    here = routed.zone_goal if outcome is Outcome.REACHED_EXCLUSION else log.position_m
-    estimate, uncertainty = final_estimate(outcome, mission, belief, here)
-    success = judge(outcome, estimate, truth)
-    result = measures(log, mission, outcome=outcome, success=success, estimate_xy=estimate, uncertainty_m=uncertainty,
-                      source_xy=None if truth is None else truth.source_xy)
-    if hold_error:
-        result["hold_error"] = hold_error
-    return SearchResult(outcome, result, log, mission, belief, zone, routed)
+    except BaseException:
+        _stop(run.mission, run.routed)
+        raise
+    return run.finish(outcome)
 
 
 def _on_mission_clock(sample: Sample | None, start_s: float) -> Sample | None:

@@ -3,7 +3,10 @@
     python -m benchmarks.campaign [--runs 4] [--strategies hybrid,fast_cognitive] [--modes kinematic,dynamic]
 
 Prints one row per (mode, scenario, strategy) and, for kinematic mode, the projected wall time of
-the paper's design (200 runs x S1-S3 x the strategies given) on this machine's cores.
+the paper's design (200 runs x S1-S3 x the strategies given) on this machine's cores. Then the
+campaign's way (``--sharing``): the strategies of each (scenario, run) in one shared river
+(``simulate_together``) against the same episodes one at a time, in the same process: episodes per
+minute both ways and the ratio. The paper's design measured end to end is ``osl campaign`` (README).
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import time
 
 from autonomy.seeding import EpisodeSeed
 from scenarios.catalog import load_scenario
-from scenarios.episode import simulate
+from scenarios.episode import simulate, simulate_together
 
 
 def main() -> None:
@@ -23,6 +26,8 @@ def main() -> None:
     parser.add_argument("--scenarios", default="s1,s2,s3,mondego")
     parser.add_argument("--strategies", default="hybrid,fast_cognitive")
     parser.add_argument("--modes", default="kinematic,dynamic")
+    parser.add_argument("--sharing", type=int, default=2, metavar="RUNS",
+                        help="runs per S1-S3 scenario for the shared-river comparison (0: skip)")
     args = parser.parse_args()
     scenarios = [load_scenario(s) for s in args.scenarios.split(",")]
     strategies = args.strategies.split(",")
@@ -50,6 +55,32 @@ def main() -> None:
         total = 200 * sum(paper)
         print(f"\nprojected paper design, kinematic, {len(paper) * 200} episodes: {total / 60:.1f} core-minutes, "
               f"{total / 60 / cores:.1f} min on {cores} cores")
+
+
+    if args.sharing:
+        sharing(args.sharing, strategies)
+
+
+def sharing(runs: int, strategies: list[str]) -> None:
+    """Episodes per minute, one at a time and sharing one river per (scenario, run)."""
+    scenarios = [load_scenario(s) for s in ("s1", "s2", "s3")]
+    walls = {}
+    for way in ("alone", "together"):
+        t0 = time.perf_counter()
+        for s_index, scenario in enumerate(scenarios):
+            for run in range(runs):
+                seed = EpisodeSeed(0, s_index, run)
+                if way == "alone":
+                    for strategy in strategies:
+                        simulate(scenario, strategy, seed)
+                else:
+                    simulate_together(scenario, strategies, seed)
+        walls[way] = time.perf_counter() - t0
+    n = runs * len(scenarios) * len(strategies)
+    rate = {way: 60 * n / wall for way, wall in walls.items()}
+    print(f"\nshared river, kinematic S1-S3, {n} episodes ({', '.join(strategies)}): one at a time "
+          f"{rate['alone']:.1f} episodes/min, together {rate['together']:.1f} episodes/min: "
+          f"{walls['alone'] / walls['together']:.2f}x")
 
 
 if __name__ == "__main__":

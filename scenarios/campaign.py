@@ -2,9 +2,11 @@
 
 Every episode is keyed by (scenario, strategy, mode, run); its randomness comes from
 ``EpisodeSeed(campaign_seed, scenario_index, run_index)``, so every strategy meets the same
-plume and start in run *i*, and a record does not depend on which worker ran it. Records are
-appended one by one as episodes finish (``records.jsonl`` in the output folder); starting the
-same campaign again runs only what is missing.
+plume and start in run *i*, and a record does not depend on which worker ran it. A job is one
+(scenario, run) with the strategies it still lacks: they fly in one shared river
+(``scenarios.episode.run_episodes``), which is built and stepped once for all of them, each record
+the one its episode gives alone. Records are appended as jobs finish (``records.jsonl`` in the output
+folder); starting the same campaign again runs only what is missing.
 """
 
 from __future__ import annotations
@@ -25,17 +27,17 @@ from autonomy.seeding import EpisodeSeed
 from scenarios import catalog
 from scenarios.records import RECORDS_FILE, Record, append_record, code_revision, load_records, record_key
 
-DEFAULT_EPISODE_FN = "scenarios.episode:run_episode"
+DEFAULT_EPISODE_FN = "scenarios.episode:run_episodes"  # (scenario, strategies, seed, mode) -> records
 CAMPAIGN_FILE = "campaign.json"
 
 
 @dataclass(frozen=True)
 class EpisodeJob:
-    """Everything a worker needs to run one episode; small and picklable."""
+    """Everything a worker needs to run the episodes of one (scenario, run); small and picklable."""
 
     scenario: str
     scenario_index: int
-    strategy: str
+    strategies: tuple[str, ...]
     mode: str
     run_index: int
     campaign_seed: int
@@ -60,20 +62,20 @@ def _resolve(path: str) -> Callable[..., dict[str, Any]]:
     return getattr(importlib.import_module(module), name)
 
 
-def run_job(job: EpisodeJob) -> Record:
-    """Run one episode (in whatever process) and return its complete record."""
+def run_job(job: EpisodeJob) -> list[Record]:
+    """Run the job's episodes (in whatever process) and return their complete records."""
     scenario = _scenario(job.scenario, job.scenario_dirs)
-    measures = _resolve(job.episode_fn)(scenario, job.strategy, job.seed, job.mode)
-    return {
+    results = _resolve(job.episode_fn)(scenario, job.strategies, job.seed, job.mode)
+    return [{
         "scenario_id": scenario.id,
         "scenario_version": scenario.version,
-        "strategy": job.strategy,
+        "strategy": strategy,
         "mode": job.mode,
         "run_index": job.run_index,
         "seed": job.seed.as_dict(),
         "revision": job.revision,
         **measures,
-    }
+    } for strategy, measures in zip(job.strategies, results, strict=True)]
 
 
 @dataclass(frozen=True)
@@ -93,11 +95,14 @@ class CampaignSpec:
             raise ValueError(f"runs must be at least 1, got {self.runs}")
 
     def jobs(self, scenario_dirs: Sequence[str] = (), episode_fn: str = DEFAULT_EPISODE_FN,
-             revision: str = "unknown") -> Iterator[EpisodeJob]:
+             revision: str = "unknown", done: Callable[[str, str, int], bool] = lambda *_: False
+             ) -> Iterator[EpisodeJob]:
+        """One job per (run, scenario) with the strategies not ``done(scenario, strategy, run)``."""
         for run in range(self.runs):
             for s_index, scenario in enumerate(self.scenarios):
-                for strategy in self.strategies:
-                    yield EpisodeJob(scenario, s_index, strategy, self.mode, run, self.campaign_seed,
+                todo = tuple(st for st in self.strategies if not done(scenario, st, run))
+                if todo:
+                    yield EpisodeJob(scenario, s_index, todo, self.mode, run, self.campaign_seed,
                                      tuple(scenario_dirs), episode_fn, revision)
 
 
@@ -132,25 +137,23 @@ def run_campaign(spec: CampaignSpec, out_dir: str | os.PathLike, *, workers: int
     for s in spec.scenarios:  # fail early on a bad scenario, before any worker starts
         _scenario(s, tuple(scenario_dirs))
     ids = {s: _scenario(s, tuple(scenario_dirs)).id for s in spec.scenarios}
-    todo = [j for j in spec.jobs(scenario_dirs, episode_fn, code_revision())
-            if (ids[j.scenario], j.strategy, j.mode, j.run_index) not in done]
-
-    def finished(record: Record) -> None:
-        append_record(records_path, record)
-        records.append(record)
+    todo = list(spec.jobs(scenario_dirs, episode_fn, code_revision(),
+                          done=lambda sc, st, run: (ids[sc], st, spec.mode, run) in done))
 
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
     with Progress(*columns, disable=not progress, transient=False) as bar:
-        task = bar.add_task("episodes", total=len(todo))
-        for record in _execute(todo, workers, dask_address, dask_client):
-            finished(record)
-            bar.advance(task)
+        task = bar.add_task("episodes", total=sum(len(j.strategies) for j in todo))
+        for finished in _execute(todo, workers, dask_address, dask_client):
+            for record in finished:
+                append_record(records_path, record)
+                records.append(record)
+            bar.advance(task, len(finished))
     return records
 
 
 def _execute(jobs: list[EpisodeJob], workers: int, dask_address: str | None,
-             dask_client: Any) -> Iterable[Record]:
+             dask_client: Any) -> Iterable[list[Record]]:
     if not jobs:
         return
     if dask_client is not None or dask_address:
@@ -178,7 +181,7 @@ def _execute(jobs: list[EpisodeJob], workers: int, dask_address: str | None,
                     pending.add(pool.submit(run_job, nxt))
 
 
-def _execute_dask(jobs: list[EpisodeJob], address: str | None, client: Any) -> Iterable[Record]:
+def _execute_dask(jobs: list[EpisodeJob], address: str | None, client: Any) -> Iterable[list[Record]]:
     from dask.distributed import Client, as_completed
 
     own = client is None

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,12 +36,12 @@ import numpy as np
 from autonomy.exclusion import ExclusionZone
 from autonomy.field import Probe
 from autonomy.ports import Point, Sample, at_goal
-from autonomy.search import Outcome, SearchResult, Truth, run_search
+from autonomy.search import Outcome, Search, SearchResult, Truth
 from autonomy.seeding import EpisodeSeed
-from autonomy.strategies.mission import NEEDS_BELIEF, Mission
+from autonomy.strategies.mission import NAMESPACE, NEEDS_BELIEF, Mission
 from autonomy.strategies.records import Behaviour
 from scenarios.catalog import Scenario
-from scenarios.worlds import MODES, PHYSICS_RATE_HZ, build_world, check_mode
+from scenarios.worlds import MODES, PHYSICS_RATE_HZ, build_river, build_world, check_mode
 from sitl.autopilot import FenceCircle
 from sitl.kinematic import KinematicAgent
 from sitl.probe import ConductivityProbe
@@ -49,7 +50,8 @@ from sitl.world import World
 ROUTING_MARGIN_M = 1.0  # the planner's extra clearance around an exclusion circle
 TRAJECTORY_PERIOD_S = 1.0
 MAX_DETECTIONS_KEPT = 2000
-__all__ = ["MODES", "Episode", "simulate", "run_episode", "SimVehicle", "SimSensor", "declaration_waypoints"]
+__all__ = ["MODES", "Episode", "simulate", "simulate_together", "run_episode", "run_episodes", "SimVehicle",
+           "SimSensor", "declaration_waypoints"]
 
 
 class SimVehicle:
@@ -145,60 +147,111 @@ def _start_ticks(start_s: float, rate_hz: float) -> int:
     return round(start_s * rate_hz)
 
 
-def _before_the_mission(world: World, ticks: int, ticks_per_sample: int) -> None:
-    """Run the world ``ticks`` physics ticks with the boat disarmed (moored at its start pose),
-    reading the probe once per sensor period as the SITL's EZO board does from boot."""
-    for _ in range(ticks // ticks_per_sample):
-        world.advance(ticks_per_sample)
-        world.probe.read()  # nobody listens yet, but the reading draws the sensor noise
-    world.advance(ticks % ticks_per_sample)
-
-
 def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "kinematic", *,
              start_s: float = 0.0) -> Episode:
     """Run one episode to its end (success, declaration, failure or a cap). The mission starts
     (fence, arming) after ``start_s`` of sim time (rounded to the physics tick) of the world
     running with the boat moored; the measures' times count from then."""
+    return simulate_together(scenario, (strategy,), seed, mode, start_s=start_s)[0]
+
+
+def simulate_together(scenario: Scenario, strategies: Sequence[str], seed: EpisodeSeed, mode: str = "kinematic", *,
+                      start_s: float = 0.0) -> list[Episode]:
+    """The episodes of several strategies on one seed, in one shared river: nothing a boat does
+    changes the plume or the current, so the river is built (spun up) and stepped once for all, and
+    each boat, its probe and its belief keep the streams they would have alone. Each episode is the one
+    :func:`simulate` gives for that strategy, bit for bit (``tests/scenarios/test_episode.py``)."""
     check_mode(mode)
+    if not strategies:
+        raise ValueError("simulate_together needs at least one strategy")
     rate_hz = PHYSICS_RATE_HZ[mode]
     start_ticks = _start_ticks(start_s, rate_hz)
     ticks_per_sample = round(rate_hz / scenario.field.probe.rate_hz)
     if ticks_per_sample < 1 or abs(ticks_per_sample - rate_hz / scenario.field.probe.rate_hz) > 1e-9:
         raise ValueError(f"{scenario.id}: probe.rate_hz must divide {rate_hz:g} Hz")
-    world = build_world(scenario, seed, mode)
-    _before_the_mission(world, start_ticks, ticks_per_sample)
-    ap = world.autopilot
-    zone = None
-    if scenario.platform is not None:
-        p = scenario.platform
-        ack = ap.upload_fence([FenceCircle(p.x_m, p.y_m, p.radius_m)])
+    river = build_river(scenario, seed)
+    boats = [_Boat(scenario, strategy, seed, mode, build_world(scenario, seed, mode, river=river), start_ticks,
+                   namespace=f"/osl/{i}" if len(strategies) > 1 else NAMESPACE)
+             for i, strategy in enumerate(strategies)]
+    for _ in range(start_ticks // ticks_per_sample):  # the world runs with the boats moored
+        _in_step(boats, ticks_per_sample)
+        for boat in boats:
+            boat.world.probe.read()  # nobody listens yet, but the reading draws the sensor noise
+    _in_step(boats, start_ticks % ticks_per_sample)
+    for boat in boats:
+        boat.start()
+    running = list(boats)
+    while running:
+        _in_step(running, ticks_per_sample)
+        for boat in running:
+            boat.sensor.sample(boat.vehicle.time_s)
+            boat.outcome = boat.search.tick()
+        running = [boat for boat in running if boat.outcome is None]
+    return [boat.episode() for boat in boats]
+
+
+def _in_step(boats: Sequence[_Boat], ticks: int) -> None:
+    """Advance the boats' worlds ``ticks`` physics ticks in lockstep, as ``World.advance`` does one:
+    every boat moves in the river as it is, then the shared river steps and every probe reads it."""
+    while ticks > 0:
+        n = boats[0].world.ticks_to_plume_step(ticks)
+        for boat in boats:
+            boat.world.move(n)
+        for boat in boats:
+            boat.world.river_step()
+        ticks -= n
+
+
+class _Boat:
+    """One strategy's boat, probe, belief and search in a (possibly shared) river."""
+
+    def __init__(self, scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str, world: World,
+                 start_ticks: int, namespace: str) -> None:
+        self.scenario, self.strategy, self.seed, self.mode, self.world = scenario, strategy, seed, mode, world
+        self.start_ticks, self.namespace = start_ticks, namespace
+        self.outcome: Outcome | None = None
+
+    def start(self) -> None:
+        """Fence, arm, and start the search (at the world's current time)."""
+        scenario, world = self.scenario, self.world
+        zone = None
+        if scenario.platform is not None:
+            p = scenario.platform
+            ack = world.autopilot.upload_fence([FenceCircle(p.x_m, p.y_m, p.radius_m)])
+            if not ack.ok:
+                raise RuntimeError(f"fence upload refused: {ack.reason}")
+            zone = ExclusionZone(p.x_m, p.y_m, p.radius_m, margin_m=ROUTING_MARGIN_M)
+        ack = world.autopilot.arm()
         if not ack.ok:
-            raise RuntimeError(f"fence upload refused: {ack.reason}")
-        zone = ExclusionZone(p.x_m, p.y_m, p.radius_m, margin_m=ROUTING_MARGIN_M)
-    ack = ap.arm()
-    if not ack.ok:
-        raise RuntimeError(f"arming refused: {ack.reason}")
-    vehicle = SimVehicle(world, scenario.search.agent_speed_mps, start_ticks)
-    sensor = SimSensor(world.probe, scenario.field.probe)
-    belief = scenario.field.make_belief(seed.generator("filter")) if strategy in NEEDS_BELIEF else None
+            raise RuntimeError(f"arming refused: {ack.reason}")
+        self.vehicle = SimVehicle(world, scenario.search.agent_speed_mps, self.start_ticks)
+        self.sensor = SimSensor(world.probe, scenario.field.probe)
+        self.belief = scenario.field.make_belief(self.seed.generator("filter")) \
+            if self.strategy in NEEDS_BELIEF else None
+        truth = Truth((scenario.source.x_m, scenario.source.y_m), scenario.field.pass_radius_m,
+                      scenario.success_radius_m)
+        self.search = Search(self.vehicle, self.sensor, self.strategy, scenario.search, scenario.strategy, self.belief,
+                             zone=zone, tick_period_s=1.0 / scenario.field.probe.rate_hz, caps=scenario.caps,
+                             truth=truth, trajectory_period_s=TRAJECTORY_PERIOD_S, namespace=self.namespace)
 
-    def one_sample_period(until_s: float) -> None:
-        world.advance(ticks_per_sample)
-        sensor.sample(vehicle.time_s)
-
-    truth = Truth((scenario.source.x_m, scenario.source.y_m), scenario.field.pass_radius_m, scenario.success_radius_m)
-    result = run_search(vehicle, sensor, strategy, scenario.search, scenario.strategy, belief, zone=zone,
-                        wait=one_sample_period, tick_period_s=1.0 / scenario.field.probe.rate_hz, caps=scenario.caps,
-                        truth=truth, trajectory_period_s=TRAJECTORY_PERIOD_S)
-    result.measures["start_xy"] = [scenario.start.x_m, scenario.start.y_m]
-    log = result.log
-    return Episode(scenario, strategy, mode, seed, result.measures, log.trajectory, log.detections, result.mission,
-                   world, belief, start_s=start_ticks * world.tick_s, result=result)
+    def episode(self) -> Episode:
+        result = self.search.finish(self.outcome)
+        result.measures["start_xy"] = [self.scenario.start.x_m, self.scenario.start.y_m]
+        log = result.log
+        return Episode(self.scenario, self.strategy, self.mode, self.seed, result.measures, log.trajectory,
+                       log.detections, result.mission, self.world, self.belief,
+                       start_s=self.start_ticks * self.world.tick_s, result=result)
 
 
 def run_episode(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "kinematic") -> dict[str, Any]:
-    """The campaign's episode function: one episode's record (measures, trajectory, detections)."""
+    """One episode's record (measures, trajectory, detections)."""
     return simulate(scenario, strategy, seed, mode).record()
+
+
+def run_episodes(scenario: Scenario, strategies: Sequence[str], seed: EpisodeSeed, mode: str = "kinematic"
+                 ) -> list[dict[str, Any]]:
+    """The campaign's episode function: the records of ``strategies`` on one seed, in one shared river."""
+    return [episode.record() for episode in simulate_together(scenario, strategies, seed, mode)]
 
 
 def declaration_waypoints(episode: Episode) -> list[Point]:

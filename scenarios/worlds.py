@@ -28,14 +28,21 @@ def check_mode(mode: str) -> None:
         raise ValueError(f"unknown mode {mode!r}; known: {', '.join(MODES)} (sitl runs with osl sitl + osl mission)")
 
 
-def build_world(scenario: Scenario, seed: EpisodeSeed, mode: str, *, truth_dir: str | Path | None = None) -> World:
-    """The river, the plume (spun up), the vehicle at its start pose and the probe; ``truth_dir``: the
-    folder of the ground-truth log (``truth.csv``), if one is kept."""
+def build_river(scenario: Scenario, seed: EpisodeSeed) -> River:
+    """The plume and its flow, spun up for ``plume.warmup_s``, on the seed's plume stream."""
+    rng = seed.generator("plume")
+    state = plume_model.init_plume(scenario.domain, scenario.source, scenario.flow, scenario.plume, rng)
+    return River(plume_model.spin_up(state, rng), rng, scenario.plume.dt_s)
+
+
+def build_world(scenario: Scenario, seed: EpisodeSeed, mode: str, *, river: River | None = None,
+                truth_dir: str | Path | None = None) -> World:
+    """The river (built here, or one shared with other worlds of the same scenario and seed), the
+    vehicle at its start pose and the probe; ``truth_dir``: the folder of the ground-truth log
+    (``truth.csv``), if one is kept."""
     check_mode(mode)
     gens = seed.generators()
-    state = plume_model.init_plume(scenario.domain, scenario.source, scenario.flow, scenario.plume, gens["plume"])
-    state = plume_model.spin_up(state, gens["plume"])
-    mooring = Mooring(River(state, gens["plume"], scenario.plume.dt_s))  # no current until armed
+    mooring = Mooring(build_river(scenario, seed) if river is None else river)  # no current until armed
     start = (scenario.start.x_m, scenario.start.y_m, scenario.start.heading_rad)
     rate_hz = PHYSICS_RATE_HZ[mode]
     if mode == "kinematic":

@@ -24,7 +24,11 @@ from vehicle_model import plume as plume_model
 
 
 class River:
-    """The plume (and its flow field) in sim time; ``current_at`` is the autopilot's current."""
+    """The plume (and its flow field) in sim time; ``current_at`` is the autopilot's current.
+
+    Nothing a boat does changes the river, so several worlds may share one (the strategies of one
+    campaign run, ``scenarios.episode.simulate_together``): each world asks for the river at its own
+    plume step (:meth:`advance_to`), and the river steps once for all of them."""
 
     def __init__(self, state: plume_model.PlumeState, rng: np.random.Generator, dt_s: float) -> None:
         if not dt_s > 0:
@@ -32,6 +36,14 @@ class River:
         self.state = state
         self.rng = rng
         self.dt_s = dt_s
+        self.steps = 0  # plume steps taken since the river was handed to its world(s)
+
+    def advance_to(self, steps: int) -> None:
+        """Step until ``steps`` plume steps have been taken; a world behind the river is an error."""
+        if steps < self.steps:
+            raise RuntimeError(f"a world at plume step {steps} fell behind its shared river (step {self.steps})")
+        while self.steps < steps:
+            self.step()
 
     def current_at(self, time_s: float, x_m: float, y_m: float) -> tuple[float, float]:
         u, v = plume_model.current_at(self.state, x_m, y_m)
@@ -39,6 +51,7 @@ class River:
 
     def step(self) -> None:
         self.state = plume_model.step(self.state, self.dt_s, self.rng)
+        self.steps += 1
 
     def concentration_gpm3(self, x_m: float, y_m: float, depth_m: float) -> float:
         return float(plume_model.concentration_at(self.state, x_m, y_m, depth_m))
@@ -108,6 +121,7 @@ class World:
             raise ValueError(f"the plume step ({river.dt_s} s) must be a whole number of physics ticks "
                              f"(1/{physics_rate_hz} s)")
         self.ticks = 0
+        self._river_steps0 = river.steps  # the river's step count when this world's clock was 0
         self.truth = truth
         self.concentration_gpm3 = 0.0
         self._sample()
@@ -119,16 +133,27 @@ class World:
     def advance(self, ticks: int) -> None:
         """Step ``ticks`` physics ticks; the river and the probe at every plume step."""
         while ticks > 0:
-            to_plume = self.ticks_per_plume_step - self.ticks % self.ticks_per_plume_step
-            n = min(ticks, to_plume)
-            if self.mooring.moored and self.autopilot.status().armed:
-                self.mooring.moored = False  # armed since the last step: cast off
-            self.autopilot.step(n * self.tick_s)
-            self.ticks += n
+            n = self.ticks_to_plume_step(ticks)
+            self.move(n)
+            self.river_step()
             ticks -= n
-            if self.ticks % self.ticks_per_plume_step == 0:
-                self.river.step()
-                self._sample()
+
+    def ticks_to_plume_step(self, ticks: int) -> int:
+        """How many of ``ticks`` to move before the next plume step (at most ``ticks``)."""
+        return min(ticks, self.ticks_per_plume_step - self.ticks % self.ticks_per_plume_step)
+
+    def move(self, ticks: int) -> None:
+        """Step the vehicle ``ticks`` physics ticks in the river as it is (no plume step in between)."""
+        if self.mooring.moored and self.autopilot.status().armed:
+            self.mooring.moored = False  # armed since the last step: cast off
+        self.autopilot.step(ticks * self.tick_s)
+        self.ticks += ticks
+
+    def river_step(self) -> None:
+        """At a plume step: the river steps (once, if it is shared) and the probe reads it."""
+        if self.ticks % self.ticks_per_plume_step == 0:
+            self.river.advance_to(self._river_steps0 + self.ticks // self.ticks_per_plume_step)
+            self._sample()
 
     def _sample(self) -> None:
         st = self.autopilot.status()

@@ -121,3 +121,21 @@ def test_real_episodes_are_the_same_on_the_pool_and_on_dask(tmp_path):
         dask = run_campaign(spec, tmp_path / "dask", dask_client=client, progress=False)
     assert len(pool) == len(dask) == 6
     assert untimed(pool) == untimed(dask)
+
+
+def test_jobs_group_the_strategies_of_a_run_and_skip_what_is_done():
+    spec = CampaignSpec(scenarios=("s1", "s3"), strategies=("fast_cognitive", "hybrid", "silkworm"), runs=2)
+    jobs = list(spec.jobs(done=lambda sc, st, run: (sc, st, run) == ("s3", "hybrid", 1)))
+    assert len(jobs) == 4 and {j.strategies for j in jobs[:3]} == {("fast_cognitive", "hybrid", "silkworm")}
+    assert (jobs[3].scenario, jobs[3].run_index, jobs[3].strategies) == ("s3", 1, ("fast_cognitive", "silkworm"))
+    assert all(j.seed == type(j.seed)(0, j.scenario_index, j.run_index) for j in jobs)
+
+
+def test_adding_a_strategy_runs_only_its_episodes(tmp_path):
+    first = CampaignSpec(scenarios=("s1", "s3"), strategies=("hybrid",), runs=3, campaign_seed=11)
+    before = run_campaign(first, tmp_path, episode_fn=DOUBLE, progress=False)
+    after = run_campaign(SPEC, tmp_path, episode_fn=DOUBLE, progress=False)
+    assert after[:6] == before and len(after) == 12
+    assert [r["strategy"] for r in after[6:]] == ["fast_cognitive"] * 6
+    fresh = run_campaign(SPEC, tmp_path / "fresh", episode_fn=DOUBLE, progress=False)
+    assert _strip(after) == _strip(fresh)

@@ -134,3 +134,22 @@ def test_the_world_runs_before_the_mission_and_the_measures_count_from_its_start
 def test_a_bad_start_time_is_refused(bad):
     with pytest.raises(ValueError, match="start_s must be a finite number of seconds >= 0"):
         simulate(catalog.load_scenario("s1"), "silkworm", EpisodeSeed(0, 0, 0), "kinematic", start_s=bad)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "mode", "run"), [("s2", "kinematic", 3), ("mondego", "dynamic", 0)])
+def test_strategies_sharing_one_river_give_the_episodes_they_give_alone(name, mode, run):
+    from scenarios.episode import simulate_together
+
+    s = catalog.load_scenario(name)
+    if mode == "dynamic":
+        s = s.with_field(caps=dataclasses.replace(s.caps, time_s=120.0))
+    seed = EpisodeSeed(5, 1, run)
+    strategies = ("fast_cognitive", "hybrid", "silkworm", "infotaxis")
+    together = simulate_together(s, strategies, seed, mode)
+    drop = ("computation_time_s", "search_time_s", "compute_per_decision_ms")
+    for strategy, episode in zip(strategies, together, strict=True):
+        alone = simulate(s, strategy, seed, mode).record()
+        shared = episode.record()
+        assert {k: v for k, v in shared.items() if k not in drop} == {k: v for k, v in alone.items() if k not in drop}
+    assert len({e.measures["travelled_distance_m"] for e in together}) > 1  # they did fly differently

@@ -7,7 +7,12 @@ identical seeds give identical records wherever the episode runs.
 from __future__ import annotations
 
 
-def run(scenario, strategy, seed, mode):
+def run(scenario, strategies, seed, mode):
+    """The campaign's contract: the records of ``strategies`` on one seed."""
+    return [_one(scenario, strategy, seed) for strategy in strategies]
+
+
+def _one(scenario, strategy, seed):
     rng = seed.generator("plume")
     distance = float(rng.uniform(50, 300)) * (1.0 if strategy == "hybrid" else 1.3)
     return {
@@ -22,7 +27,7 @@ def run(scenario, strategy, seed, mode):
     }
 
 
-def explode(scenario, strategy, seed, mode):
+def explode(scenario, strategies, seed, mode):
     if seed.run_index == 2:
         raise RuntimeError("episode 2 blew up")
-    return run(scenario, strategy, seed, mode)
+    return run(scenario, strategies, seed, mode)
