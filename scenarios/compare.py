@@ -44,16 +44,6 @@ def _number(v: Any) -> float | None:
     return float(v)
 
 
-def _cell(v: Any) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        return f"{v:.2f}"
-    return str(v)
-
-
 def _delta(a: float | None, b: float | None, integer: bool) -> str:
     if a is None or b is None:
         return ""
@@ -67,7 +57,8 @@ def _mission_rows(sitl: dict, dynamic: dict) -> list[str]:
         a, b = sitl.get(key), dynamic.get(key)
         integer = isinstance(a, int) and isinstance(b, int)
         delta = "" if key == "success" else _delta(_number(a), _number(b), integer)
-        rows.append(f"| {label} | {_cell(a)} | {_cell(b)} | {delta} |")
+        cell = MEASURES[key].format
+        rows.append(f"| {label} | {cell(a)} | {cell(b)} | {delta} |")
     return rows
 
 
