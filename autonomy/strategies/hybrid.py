@@ -26,19 +26,12 @@ import py_trees
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import moves
-from autonomy.strategies.behaviours import (
-    Decide,
-    DeriveParameters,
-    Move,
-    OdourDetected,
-    declaration_branch,
-    next_crossflow_sign,
-    plume_search_branch,
-    reactive_branch,
-    recovery_branch,
-)
+from autonomy.strategies.branches import declaration_branch, plume_search_branch, reactive_branch, recovery_branch
+from autonomy.strategies.leaves.decide import Decide, DeriveParameters, next_crossflow_sign
+from autonomy.strategies.leaves.perceive import OdourDetected
 from autonomy.strategies.moves import Point
 from autonomy.strategies.records import Behaviour
+from autonomy.strategies.state import Move
 
 
 class SourceDirectedVector(Decide):

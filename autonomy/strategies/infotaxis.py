@@ -24,15 +24,10 @@ from numba import njit
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import moves
-from autonomy.strategies.behaviours import (
-    Decide,
-    DeriveParameters,
-    Move,
-    declaration_branch,
-    plume_search_branch,
-    reactive_branch,
-)
+from autonomy.strategies.branches import declaration_branch, plume_search_branch, reactive_branch
+from autonomy.strategies.leaves.decide import Decide, DeriveParameters
 from autonomy.strategies.records import Behaviour
+from autonomy.strategies.state import Move
 
 
 def outcome_edges(search: SearchParams, n_outcomes: int) -> np.ndarray:

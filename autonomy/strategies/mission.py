@@ -19,8 +19,9 @@ from py_trees.common import Access, Status
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.ports import ConductivitySensor, Vehicle
 from autonomy.strategies import fast_cognitive, hybrid, infotaxis, silkworm
-from autonomy.strategies.behaviours import KEYS, NAMESPACE, Helm
+from autonomy.strategies.helm import Helm
 from autonomy.strategies.records import DecisionRecord
+from autonomy.strategies.state import KEYS, NAMESPACE
 
 Builder = Callable[..., py_trees.behaviour.Behaviour]
 

@@ -13,15 +13,12 @@ import py_trees
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import moves
-from autonomy.strategies.behaviours import (
-    Condition,
-    Decide,
-    Move,
-    OdourDetected,
-    plume_search_branch,
-    reactive_branch,
-)
+from autonomy.strategies.branches import plume_search_branch, reactive_branch
+from autonomy.strategies.leaves.base import Condition
+from autonomy.strategies.leaves.decide import Decide
+from autonomy.strategies.leaves.perceive import OdourDetected
 from autonomy.strategies.records import Behaviour
+from autonomy.strategies.state import Move
 
 MOTH_KEYS = ("moth/casts", "moth/spiral_legs")
 

@@ -8,8 +8,17 @@ import pytest
 from py_trees.common import Status
 
 from autonomy.config import SearchParams, StrategyParams
-from autonomy.strategies import behaviours as bh
+from autonomy.strategies.branches import declaration_branch
+from autonomy.strategies.helm import Helm
+from autonomy.strategies.leaves.base import time_budget_s
+from autonomy.strategies.leaves.decide import NoDecisionDue, next_crossflow_sign
+from autonomy.strategies.leaves.declare import DeclarationConditions, DeclarationEllipse
+from autonomy.strategies.leaves.moving import Moving
+from autonomy.strategies.leaves.perceive import EvaluatingOdourState, Sensing
+from autonomy.strategies.leaves.plume_search import ZigZagUpflow, zigzag_leg
+from autonomy.strategies.leaves.recover import RecoveryConditions, ReturnToContact
 from autonomy.strategies.records import Behaviour, Trigger
+from autonomy.strategies.state import NAMESPACE, BeliefParameters, Contact, Due, Plan
 from tests.support.strategy import KinematicAgent, RecordingBelief, ScriptedSensor, mission_board, ports
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
@@ -24,7 +33,7 @@ def ready(node, agent, sensor=None, **extra):
 
 def plan(decision=0, waypoints=((10.0, 0.0),), *, detected=False, onsets=0, preemptible=True, deadline_s=1e9,
          behaviour=Behaviour.CROSSFLOW):
-    return bh.Plan(decision=decision, behaviour=behaviour, waypoints_m=waypoints, issued_s=0.0,
+    return Plan(decision=decision, behaviour=behaviour, waypoints_m=waypoints, issued_s=0.0,
                    deadline_s=deadline_s, detected=detected, onsets=onsets, preemptible=preemptible)
 
 
@@ -33,7 +42,7 @@ def plan(decision=0, waypoints=((10.0, 0.0),), *, detected=False, onsets=0, pree
 
 def test_helm_drops_a_cancel_followed_by_a_goal_in_the_same_tick():
     agent = KinematicAgent()
-    helm = bh.Helm(agent)
+    helm = Helm(agent)
     helm.goto((5.0, 0.0))
     helm.cancel()
     helm.goto((0.0, 5.0))
@@ -43,7 +52,7 @@ def test_helm_drops_a_cancel_followed_by_a_goal_in_the_same_tick():
 
 def test_helm_holds_at_the_end_of_a_tick_with_a_cancel_and_skips_repeated_goals():
     agent = KinematicAgent()
-    helm = bh.Helm(agent)
+    helm = Helm(agent)
     helm.goto((5.0, 0.0))
     helm.goto((5.0, 0.0))
     helm.end_tick()
@@ -59,7 +68,7 @@ def test_helm_holds_at_the_end_of_a_tick_with_a_cancel_and_skips_repeated_goals(
 
 def test_a_behaviour_without_its_ports_is_refused():
     with pytest.raises(ValueError, match=r"Sensing .* needs setup\(sensor=...\)"):
-        bh.Sensing(PARAMS).setup(helm=bh.Helm(KinematicAgent()))
+        Sensing(PARAMS).setup(helm=Helm(KinematicAgent()))
 
 
 # --------------------------------------------------------------------------- sensing
@@ -68,7 +77,7 @@ def test_a_behaviour_without_its_ports_is_refused():
 def test_sensing_consumes_each_sample_once_and_updates_the_belief_at_the_agent():
     board = mission_board()
     agent, sensor, belief = KinematicAgent(3.0, 4.0), ScriptedSensor(), RecordingBelief()
-    a, b = bh.Sensing(PARAMS), bh.Sensing(PARAMS)
+    a, b = Sensing(PARAMS), Sensing(PARAMS)
     kw = ready(a, agent, sensor, belief=belief)
     b.setup(**kw)
     a.tick_once()
@@ -84,7 +93,7 @@ def test_sensing_consumes_each_sample_once_and_updates_the_belief_at_the_agent()
 def test_sensing_fails_when_the_sensor_goes_quiet_on_the_mission_clock():
     board = mission_board(started_s=0.0)
     agent, sensor = KinematicAgent(), ScriptedSensor()
-    node = bh.Sensing(PARAMS)
+    node = Sensing(PARAMS)
     ready(node, agent, sensor)
     agent.t = PARAMS.sensor_timeout_s
     node.tick_once()
@@ -99,7 +108,7 @@ def test_sensing_fails_when_the_sensor_goes_quiet_on_the_mission_clock():
 def test_evaluating_odour_state_thresholds_counts_onsets_and_remembers_detections():
     board = mission_board()
     agent, sensor = KinematicAgent(1.0, 2.0), ScriptedSensor()
-    sense, evaluate = bh.Sensing(PARAMS), bh.EvaluatingOdourState(SEARCH)
+    sense, evaluate = Sensing(PARAMS), EvaluatingOdourState(SEARCH)
     kw = ready(sense, agent, sensor)
     evaluate.setup(**kw)
     readings = [0.2, 1.0, 3.0, math.nan, 0.5, 2.0, 2.0]
@@ -124,7 +133,7 @@ def test_evaluating_odour_state_thresholds_counts_onsets_and_remembers_detection
 def test_contact_is_held_for_contact_hold_s_after_the_newest_detection():
     board = mission_board()
     agent, sensor = KinematicAgent(), ScriptedSensor()
-    sense, evaluate = bh.Sensing(PARAMS), bh.EvaluatingOdourState(SEARCH, contact_hold_s=2.0)
+    sense, evaluate = Sensing(PARAMS), EvaluatingOdourState(SEARCH, contact_hold_s=2.0)
     evaluate.setup(**ready(sense, agent, sensor))
     # 2 Hz readings: detection at 0.5 s, a 1.5 s gap (held), detection at 2.5 s, then silence
     readings = [3.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 5.0]
@@ -140,7 +149,7 @@ def test_contact_is_held_for_contact_hold_s_after_the_newest_detection():
     assert contact == [True, True, True, True, True, True, True, True, False, False, True]
     assert board.get("state/onsets") == 2
     with pytest.raises(ValueError, match="contact_hold_s"):
-        bh.EvaluatingOdourState(SEARCH, contact_hold_s=-1.0)
+        EvaluatingOdourState(SEARCH, contact_hold_s=-1.0)
 
 
 # --------------------------------------------------------------------------- triggers
@@ -155,7 +164,7 @@ def due_after(node, board):
 def test_triggers_start_arrival_and_timeout():
     board = mission_board()
     agent = KinematicAgent()
-    node = bh.NoDecisionDue(on_onset=True, on_loss=True)
+    node = NoDecisionDue(on_onset=True, on_loss=True)
     kw = ready(node, agent)
     assert due_after(node, board) is Trigger.START and node.status == Status.FAILURE
     board.set("plan", plan(waypoints=((10.0, 0.0), (10.0, 10.0)), deadline_s=100.0))
@@ -178,7 +187,7 @@ def test_triggers_start_arrival_and_timeout():
                           (False, False, None, None)])
 def test_detection_changes_preempt_according_to_the_strategy(on_onset, on_loss, expected_onset, expected_loss):
     board = mission_board()
-    node = bh.NoDecisionDue(on_onset=on_onset, on_loss=on_loss)
+    node = NoDecisionDue(on_onset=on_onset, on_loss=on_loss)
     kw = ready(node, KinematicAgent())
     kw["helm"].goto((10.0, 0.0))
     board.set("plan", plan(detected=False, onsets=0))
@@ -198,7 +207,7 @@ def test_detection_changes_preempt_according_to_the_strategy(on_onset, on_loss, 
 def test_moving_follows_waypoints_and_switches_to_a_new_plan_at_once():
     board = mission_board()
     agent = KinematicAgent()
-    node = bh.Moving()
+    node = Moving()
     kw = ready(node, agent)
     node.tick_once()
     assert node.status == Status.RUNNING and agent.commands == []
@@ -220,7 +229,7 @@ def test_moving_follows_waypoints_and_switches_to_a_new_plan_at_once():
 def test_moving_cancels_its_goal_when_interrupted():
     board = mission_board()
     agent = KinematicAgent()
-    node = bh.Moving()
+    node = Moving()
     kw = ready(node, agent)
     board.set("plan", plan(0, ((4.0, 0.0),)))
     node.tick_once()
@@ -235,7 +244,7 @@ def test_moving_cancels_its_goal_when_interrupted():
 def test_zigzag_upflow_legs_span_the_prior_box_crossflow_and_are_recorded():
     board = mission_board()
     agent = KinematicAgent(60.0, -20.0)  # outside the prior box (y in [-15, 15]), flow towards -x
-    node = bh.ZigZagUpflow(SEARCH, PARAMS)
+    node = ZigZagUpflow(SEARCH, PARAMS)
     kw = ready(node, agent)
     board.set("state/concentration_gpm3", 0.3)
     goals = []
@@ -262,27 +271,27 @@ def test_zigzag_upflow_legs_span_the_prior_box_crossflow_and_are_recorded():
 
 def test_zigzag_turns_downflow_at_the_upflow_end_of_the_prior_box_and_back():
     t = math.tan(math.radians(PARAMS.zigzag_angle_deg))
-    goal, _, along = bh.zigzag_leg((190.0, -15.0), 1, SEARCH, PARAMS)
+    goal, _, along = zigzag_leg((190.0, -15.0), 1, SEARCH, PARAMS)
     assert along == -1 and goal == pytest.approx((190.0 - 30.0 / t, 15.0))
-    goal, _, along = bh.zigzag_leg((55.0, 15.0), -1, SEARCH, PARAMS)
+    goal, _, along = zigzag_leg((55.0, 15.0), -1, SEARCH, PARAMS)
     assert along == 1 and goal == pytest.approx((55.0 + 30.0 / t, -15.0))
-    goal, _, along = bh.zigzag_leg((100.0, 15.0), -1, SEARCH, PARAMS)
+    goal, _, along = zigzag_leg((100.0, 15.0), -1, SEARCH, PARAMS)
     assert along == -1 and goal == pytest.approx((100.0 - 30.0 / t, -15.0))
 
 
 def test_zigzag_leg_is_never_shorter_than_zigzag_leg_m():
     narrow = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-2.0, 2.0))
-    goal, _, _ = bh.zigzag_leg((60.0, 0.0), 1, narrow, PARAMS)
+    goal, _, _ = zigzag_leg((60.0, 0.0), 1, narrow, PARAMS)
     assert math.dist(goal, (60.0, 0.0)) == pytest.approx(PARAMS.zigzag_leg_m)
 
 
 def test_zigzag_leg_is_abandoned_when_its_time_budget_is_spent():
     mission_board()
     agent = KinematicAgent(0.0, 0.0)
-    node = bh.ZigZagUpflow(SEARCH, PARAMS)
+    node = ZigZagUpflow(SEARCH, PARAMS)
     kw = ready(node, agent)
     node.tick_once()
-    budget = bh.time_budget_s((0.0, 0.0), (agent.goal,), SEARCH, PARAMS)
+    budget = time_budget_s((0.0, 0.0), (agent.goal,), SEARCH, PARAMS)
     assert budget == pytest.approx(3 * math.dist((0.0, 0.0), agent.goal) / 0.5 + 10.0)
     agent.t = budget + 0.1
     node.tick_once()
@@ -293,13 +302,13 @@ def test_zigzag_leg_is_abandoned_when_its_time_budget_is_spent():
 
 
 def crafted(estimate=(100.0, 0.0), u=3.0, std=(1.5, 0.5), width=1.0, far_edge=(95.0, 4.0), far_d=4.0):
-    return bh.BeliefParameters(estimate_m=estimate, uncertainty_m=u, source_std_m=std, plume_width_m=width,
+    return BeliefParameters(estimate_m=estimate, uncertainty_m=u, source_std_m=std, plume_width_m=width,
                                far_edge_m=far_edge, far_edge_distance_m=far_d)
 
 
 def decide_with(node, board, agent, trigger=Trigger.ARRIVAL, **extra):
     kw = ready(node, agent, **extra)
-    board.set("state/due", bh.Due(trigger, kw["cpu_clock"]()))
+    board.set("state/due", Due(trigger, kw["cpu_clock"]()))
     node.tick_once()
     return kw
 
@@ -309,7 +318,7 @@ def decide_with(node, board, agent, trigger=Trigger.ARRIVAL, **extra):
 def test_declaration_conditions(position, u, expected):
     board = mission_board()
     board.set("state/parameters", crafted(u=u))
-    node = bh.DeclarationConditions(SEARCH)
+    node = DeclarationConditions(SEARCH)
     ready(node, KinematicAgent(*position))
     node.tick_once()
     assert (node.status == Status.SUCCESS) is expected
@@ -318,7 +327,7 @@ def test_declaration_conditions(position, u, expected):
 def test_declaration_ellipse_is_aligned_with_the_flow_scaled_by_the_std_and_not_preemptible():
     board = mission_board()
     board.set("state/parameters", crafted(std=(1.5, 0.2)))
-    node = bh.DeclarationEllipse(SEARCH, PARAMS)
+    node = DeclarationEllipse(SEARCH, PARAMS)
     kw = decide_with(node, board, KinematicAgent(99.0, 0.0))
     d = kw["record"][-1]
     assert d.behaviour is Behaviour.DECLARATION
@@ -335,12 +344,12 @@ def test_declare_source_after_the_ellipse():
     board = mission_board()
     board.set("state/parameters", crafted(estimate=(101.0, 0.5), u=2.0))
     board.set("plan", plan(behaviour=Behaviour.DECLARATION, preemptible=False))
-    tree = bh.declaration_branch(SEARCH, PARAMS, bh.NAMESPACE)
+    tree = declaration_branch(SEARCH, PARAMS, NAMESPACE)
     agent = KinematicAgent(99.0, 0.0)
     kw = ports(agent)
     for node in tree.iterate():
         node.setup(**kw)
-    board.set("state/due", bh.Due(Trigger.ARRIVAL, 0.0))
+    board.set("state/due", Due(Trigger.ARRIVAL, 0.0))
     tree.tick_once()
     assert tree.status == Status.SUCCESS
     assert board.get("state/declared") == (101.0, 0.5)
@@ -352,14 +361,14 @@ def test_declare_source_after_the_ellipse():
 def test_recovery_returns_to_the_strongest_unvisited_contact_farther_than_theta2():
     board = mission_board()
     board.set("state/parameters", crafted(estimate=(100.0, 0.0), u=8.0))
-    board.set("state/memory", [bh.Contact(1.0, (80.0, 1.0), 2.0), bh.Contact(2.0, (90.0, -1.0), 6.0),
-                               bh.Contact(3.0, (100.5, 0.0), 9.0), bh.Contact(4.0, (85.0, 0.0), 4.0)])
+    board.set("state/memory", [Contact(1.0, (80.0, 1.0), 2.0), Contact(2.0, (90.0, -1.0), 6.0),
+                               Contact(3.0, (100.5, 0.0), 9.0), Contact(4.0, (85.0, 0.0), 4.0)])
     agent = KinematicAgent(100.0, 1.0)
-    cond = bh.RecoveryConditions(SEARCH)
+    cond = RecoveryConditions(SEARCH)
     ready(cond, agent)
     cond.tick_once()
     assert cond.status == Status.SUCCESS
-    node = bh.ReturnToContact(SEARCH, PARAMS)
+    node = ReturnToContact(SEARCH, PARAMS)
     kw = decide_with(node, board, agent)
     assert kw["record"][-1].goal_m == (90.0, -1.0)  # 9.0 is within theta_2 of the agent
     assert board.get("state/revisited") == {1}
@@ -374,8 +383,8 @@ def test_recovery_returns_to_the_strongest_unvisited_contact_farther_than_theta2
 def test_recovery_conditions_need_proximity_and_high_uncertainty(position, u):
     board = mission_board()
     board.set("state/parameters", crafted(u=u))
-    board.set("state/memory", [bh.Contact(1.0, (80.0, 1.0), 2.0)])
-    cond = bh.RecoveryConditions(SEARCH)
+    board.set("state/memory", [Contact(1.0, (80.0, 1.0), 2.0)])
+    cond = RecoveryConditions(SEARCH)
     ready(cond, KinematicAgent(*position))
     cond.tick_once()
     assert cond.status == Status.FAILURE
@@ -383,6 +392,6 @@ def test_recovery_conditions_need_proximity_and_high_uncertainty(position, u):
 
 def test_first_crossflow_turns_towards_the_far_edge_then_alternates():
     p = crafted(estimate=(100.0, 0.0), far_edge=(90.0, -6.0))
-    assert bh.next_crossflow_sign(0, (90.0, 0.0), p, math.pi) == -1  # the far edge is to the right (south)
-    assert bh.next_crossflow_sign(-1, (90.0, 0.0), p, math.pi) == 1
-    assert bh.next_crossflow_sign(1, (90.0, 0.0), p, math.pi) == -1
+    assert next_crossflow_sign(0, (90.0, 0.0), p, math.pi) == -1  # the far edge is to the right (south)
+    assert next_crossflow_sign(-1, (90.0, 0.0), p, math.pi) == 1
+    assert next_crossflow_sign(1, (90.0, 0.0), p, math.pi) == -1

@@ -9,9 +9,10 @@ import pytest
 from py_trees.common import Status
 
 from autonomy.config import SearchParams, StrategyParams
-from autonomy.strategies import behaviours as bh
 from autonomy.strategies import fast_cognitive, hybrid
+from autonomy.strategies.leaves.perceive import OdourDetected
 from autonomy.strategies.records import Behaviour, Trigger
+from autonomy.strategies.state import NAMESPACE, BeliefParameters, Due
 from tests.support.strategy import KinematicAgent, mission_board, ports
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
@@ -20,7 +21,7 @@ GAMMA = math.radians(PARAMS.crossflow_angle_deg)
 
 
 def crafted(estimate=(100.0, 2.0), u=8.0, width=1.5, far_edge=(90.0, -5.0), far_d=5.0):
-    return bh.BeliefParameters(estimate_m=estimate, uncertainty_m=u, source_std_m=(2.0, 1.0), plume_width_m=width,
+    return BeliefParameters(estimate_m=estimate, uncertainty_m=u, source_std_m=(2.0, 1.0), plume_width_m=width,
                                far_edge_m=far_edge, far_edge_distance_m=far_d)
 
 
@@ -30,7 +31,7 @@ def decide(node, agent, board, parameters, *, detected=False):
         n.setup(**kw)
     board.set("state/parameters", parameters)
     board.set("state/contact", detected)
-    board.set("state/due", bh.Due(Trigger.DETECTION, kw["cpu_clock"]()))
+    board.set("state/due", Due(Trigger.DETECTION, kw["cpu_clock"]()))
     node.tick_once()
     assert node.status == Status.SUCCESS
     return kw["record"][-1]
@@ -43,7 +44,7 @@ def heading_and_length(d):
 
 def test_source_directed_vector_points_at_the_estimate_scaled_by_the_plume_width():
     board = mission_board()
-    d = decide(hybrid.SourceDirectedVector(SEARCH, PARAMS, namespace=bh.NAMESPACE), KinematicAgent(90.0, 0.0), board,
+    d = decide(hybrid.SourceDirectedVector(SEARCH, PARAMS, namespace=NAMESPACE), KinematicAgent(90.0, 0.0), board,
                crafted())
     assert d.behaviour is Behaviour.SOURCE_DIRECTED and d.trigger is Trigger.DETECTION
     assert heading_and_length(d) == pytest.approx((math.atan2(2.0, 10.0), 4.5))
@@ -53,7 +54,7 @@ def test_source_directed_vector_points_at_the_estimate_scaled_by_the_plume_width
 
 def test_crossflow_vector_alternates_sides_starting_towards_the_far_edge():
     board = mission_board()
-    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)
+    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=NAMESPACE)
     agent = KinematicAgent(90.0, 0.0)
     alpha_e = math.atan2(2.0, 10.0)
     signs = []
@@ -69,7 +70,7 @@ def test_crossflow_vector_alternates_sides_starting_towards_the_far_edge():
 
 def test_crossflow_vector_stays_inside_the_priors_crossflow_band():
     board = mission_board()
-    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)
+    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=NAMESPACE)
     # 12 m north of the axis, estimate straight upflow: the left (north) leg of 20 m would end at y ~ 31.7,
     # outside the prior's y in [-15, 15], so the leg turns to the other side even though it is the left's turn
     agent = KinematicAgent(90.0, 12.0)
@@ -80,7 +81,7 @@ def test_crossflow_vector_stays_inside_the_priors_crossflow_band():
     assert heading_and_length(d)[1] == pytest.approx(20.0)
     # in a band too narrow for either side, the leg is shortened to end on the edge it heads for
     narrow = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(10.0, 14.0))
-    node = hybrid.CrossflowVector(narrow, PARAMS, namespace=bh.NAMESPACE)
+    node = hybrid.CrossflowVector(narrow, PARAMS, namespace=NAMESPACE)
     board.set("state/crossflow_sign", -1)
     d = decide(node, KinematicAgent(90.0, 12.0), board, crafted(estimate=(120.0, 12.0), far_d=20.0))
     heading, length = heading_and_length(d)
@@ -93,8 +94,8 @@ def test_detection_switch_selects_by_detection_state():
     board = mission_board()
     tree = py_trees.composites.Selector("Detection Switch", memory=False, children=[
         py_trees.composites.Sequence("Source-Directed", memory=False, children=[
-            bh.OdourDetected(), hybrid.SourceDirectedVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)]),
-        hybrid.CrossflowVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)])
+            OdourDetected(), hybrid.SourceDirectedVector(SEARCH, PARAMS, namespace=NAMESPACE)]),
+        hybrid.CrossflowVector(SEARCH, PARAMS, namespace=NAMESPACE)])
     agent = KinematicAgent(90.0, 0.0)
     assert decide(tree, agent, board, crafted(), detected=True).behaviour is Behaviour.SOURCE_DIRECTED
     assert decide(tree, agent, board, crafted(), detected=False).behaviour is Behaviour.CROSSFLOW
@@ -102,7 +103,7 @@ def test_detection_switch_selects_by_detection_state():
 
 def test_fast_cognitive_starts_exploring_and_blends_towards_the_source_as_uncertainty_drops():
     board = mission_board()
-    node = fast_cognitive.FastCognitiveVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)
+    node = fast_cognitive.FastCognitiveVector(SEARCH, PARAMS, namespace=NAMESPACE)
     agent = KinematicAgent(90.0, 0.0)
     first = decide(node, agent, board, crafted(u=20.0, far_d=10.0))
     assert first.detail["alpha"] == 1.0 and board.get("state/u1_m") == 20.0

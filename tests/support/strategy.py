@@ -10,8 +10,9 @@ from py_trees.common import Access
 
 from autonomy.ports import Sample
 from autonomy.strategies import MissionStatus
-from autonomy.strategies.behaviours import KEYS, NAMESPACE, Helm
+from autonomy.strategies.helm import Helm
 from autonomy.strategies.records import DecisionRecord
+from autonomy.strategies.state import KEYS, NAMESPACE
 
 
 class KinematicAgent:
