@@ -96,9 +96,10 @@ def warm_up(config: FieldConfig) -> float:
     belief = config.make_belief(np.random.default_rng(0))
     from autonomy.belief import summary
 
+    x, y = config.search.prior_x_m[0], 0.0
     for c in (0.0, 10.0 * config.search.tau_d_gpm3):
-        belief.update(config.search.prior_x_m[0], 0.0, c)
-    summary(belief)
+        belief.update(x, y, c)
+    summary(belief, x, y)
     return time.process_time() - t0
 
 

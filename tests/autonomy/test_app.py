@@ -28,3 +28,11 @@ def test_an_unknown_field_file_is_refused(capsys, tmp_path):
     assert "absent.toml: cannot read" in capsys.readouterr().err
     assert main(["mission", "--field", "atlantis"]) == 2
     assert "unknown field file or scenario 'atlantis'; known: " in capsys.readouterr().err
+
+
+def test_the_warm_up_loads_the_belief_kernels():
+    from autonomy.app.mission import warm_up
+    from autonomy.field import load_field
+    from scenarios import catalog
+
+    assert warm_up(load_field(catalog.scenario_path("mondego"))) >= 0.0
