@@ -88,13 +88,14 @@ class Search:
     def __init__(self, vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, search: SearchParams,
                  strategy_params: StrategyParams, belief: Any, *, zone: ExclusionZone | None, tick_period_s: float,
                  caps: Caps, truth: Truth | None = None, trajectory_period_s: float = 1.0,
-                 on_tick: Callable[[MissionLog, Mission], None] | None = None, namespace: str = NAMESPACE) -> None:
+                 on_tick: Callable[[MissionLog, Mission], None] | None = None, namespace: str = NAMESPACE,
+                 policy: Callable[[Any], Any] | None = None) -> None:
         self.vehicle, self.sensor, self.belief = vehicle, sensor, belief
         self.caps, self.truth, self.on_tick = caps, truth, on_tick
         self.tick_period_s = tick_period_s
         self.routed = RoutedVehicle(vehicle, zone)
         self.mission = Mission(strategy, self.routed, sensor, belief, search, strategy_params, cpu_clock=cpu_clock,
-                               namespace=namespace)
+                               namespace=namespace, policy=policy)
         self.log = MissionLog(search.tau_d_gpm3, trajectory_period_s)
         self.start_s = vehicle.time_s
         self.next_tick_s = self.start_s + tick_period_s

@@ -82,11 +82,12 @@ def _demo_one(args: argparse.Namespace, seed: int, out: Path) -> int:
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
-    from autonomy.strategies.mission import STRATEGIES
+    from autonomy.strategies.mission import strategy_argument
 
     demo = sub.add_parser("demo", help="the default SITL mission: osl sitl + osl mission on mondego, no set-up")
     demo.add_argument("--scenario", default="mondego")
-    demo.add_argument("--strategy", choices=tuple(STRATEGIES), default="hybrid")
+    demo.add_argument("--strategy", type=strategy_argument, default="hybrid", metavar="NAME|policy:MODULE:CALLABLE",
+                      help="a built-in strategy or policy:package.module:callable (default hybrid)")
     demo.add_argument("--speed", type=float, default=10.0,
                       help="SITL speed factor (default 10: the highest at which a MAVSDK mission stays faithful)")
     demo.add_argument("--seed", type=int, default=0, help="seed of the first mission (plume, sensor, belief)")

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -38,7 +38,7 @@ from autonomy.field import Probe
 from autonomy.ports import Point, Sample, at_goal
 from autonomy.search import Outcome, Search, SearchResult, Truth
 from autonomy.seeding import EpisodeSeed
-from autonomy.strategies.mission import NAMESPACE, NEEDS_BELIEF, Mission
+from autonomy.strategies.mission import NAMESPACE, Mission, needs_belief
 from autonomy.strategies.records import Behaviour
 from scenarios.catalog import Scenario
 from scenarios.worlds import MODES, PHYSICS_RATE_HZ, build_river, build_world, check_mode
@@ -148,19 +148,23 @@ def _start_ticks(start_s: float, rate_hz: float) -> int:
 
 
 def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "kinematic", *,
-             start_s: float = 0.0) -> Episode:
+             start_s: float = 0.0, policy: Callable[[Any], Any] | None = None, namespace: str = NAMESPACE) -> Episode:
     """Run one episode to its end (success, declaration, failure or a cap). The mission starts
     (fence, arming) after ``start_s`` of sim time (rounded to the physics tick) of the world
-    running with the boat moored; the measures' times count from then."""
-    return simulate_together(scenario, (strategy,), seed, mode, start_s=start_s)[0]
+    running with the boat moored; the measures' times count from then. ``policy``: the callable of a
+    ``policy:...`` strategy, when the caller holds it (the Gymnasium environment); ``namespace``: the
+    mission's blackboard namespace (episodes run side by side in one process need distinct ones)."""
+    return simulate_together(scenario, (strategy,), seed, mode, start_s=start_s, policy=policy, namespace=namespace)[0]
 
 
 def simulate_together(scenario: Scenario, strategies: Sequence[str], seed: EpisodeSeed, mode: str = "kinematic", *,
-                      start_s: float = 0.0) -> list[Episode]:
+                      start_s: float = 0.0, policy: Callable[[Any], Any] | None = None,
+                      namespace: str = NAMESPACE) -> list[Episode]:
     """The episodes of several strategies on one seed, in one shared river: nothing a boat does
     changes the plume or the current, so the river is built (spun up) and stepped once for all, and
     each boat, its probe and its belief keep the streams they would have alone. Each episode is the one
-    :func:`simulate` gives for that strategy, bit for bit (``tests/scenarios/test_episode.py``)."""
+    :func:`simulate` gives for that strategy, bit for bit (``tests/scenarios/test_episode.py``). If
+    anything raises on the way, the missions started are stopped (their blackboards released) first."""
     check_mode(mode)
     if not strategies:
         raise ValueError("simulate_together needs at least one strategy")
@@ -171,22 +175,28 @@ def simulate_together(scenario: Scenario, strategies: Sequence[str], seed: Episo
         raise ValueError(f"{scenario.id}: probe.rate_hz must divide {rate_hz:g} Hz")
     river = build_river(scenario, seed)
     boats = [_Boat(scenario, strategy, seed, mode, build_world(scenario, seed, mode, river=river), start_ticks,
-                   namespace=f"/osl/{i}" if len(strategies) > 1 else NAMESPACE)
+                   namespace=f"{namespace.rstrip('/')}/{i}" if len(strategies) > 1 else namespace, policy=policy)
              for i, strategy in enumerate(strategies)]
-    for _ in range(start_ticks // ticks_per_sample):  # the world runs with the boats moored
-        _in_step(boats, ticks_per_sample)
+    try:
+        for _ in range(start_ticks // ticks_per_sample):  # the world runs with the boats moored
+            _in_step(boats, ticks_per_sample)
+            for boat in boats:
+                boat.world.probe.read()  # nobody listens yet, but the reading draws the sensor noise
+        _in_step(boats, start_ticks % ticks_per_sample)
         for boat in boats:
-            boat.world.probe.read()  # nobody listens yet, but the reading draws the sensor noise
-    _in_step(boats, start_ticks % ticks_per_sample)
-    for boat in boats:
-        boat.start()
-    running = list(boats)
-    while running:
-        _in_step(running, ticks_per_sample)
-        for boat in running:
-            boat.sensor.sample(boat.vehicle.time_s)
-            boat.outcome = boat.search.tick()
-        running = [boat for boat in running if boat.outcome is None]
+            boat.start()
+        running = list(boats)
+        while running:
+            _in_step(running, ticks_per_sample)
+            for boat in running:
+                boat.sensor.sample(boat.vehicle.time_s)
+                boat.outcome = boat.search.tick()
+            running = [boat for boat in running if boat.outcome is None]
+    except BaseException:
+        for boat in boats:
+            if hasattr(boat, "search"):
+                boat.search.mission.close()
+        raise
     return [boat.episode() for boat in boats]
 
 
@@ -206,9 +216,9 @@ class _Boat:
     """One strategy's boat, probe, belief and search in a (possibly shared) river."""
 
     def __init__(self, scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str, world: World,
-                 start_ticks: int, namespace: str) -> None:
+                 start_ticks: int, namespace: str, policy: Callable[[Any], Any] | None = None) -> None:
         self.scenario, self.strategy, self.seed, self.mode, self.world = scenario, strategy, seed, mode, world
-        self.start_ticks, self.namespace = start_ticks, namespace
+        self.start_ticks, self.namespace, self.policy = start_ticks, namespace, policy
         self.outcome: Outcome | None = None
 
     def start(self) -> None:
@@ -227,12 +237,13 @@ class _Boat:
         self.vehicle = SimVehicle(world, scenario.search.agent_speed_mps, self.start_ticks)
         self.sensor = SimSensor(world.probe, scenario.field.probe)
         self.belief = scenario.field.make_belief(self.seed.generator("filter")) \
-            if self.strategy in NEEDS_BELIEF else None
+            if needs_belief(self.strategy) else None
         truth = Truth((scenario.source.x_m, scenario.source.y_m), scenario.field.pass_radius_m,
                       scenario.success_radius_m)
         self.search = Search(self.vehicle, self.sensor, self.strategy, scenario.search, scenario.strategy, self.belief,
                              zone=zone, tick_period_s=1.0 / scenario.field.probe.rate_hz, caps=scenario.caps,
-                             truth=truth, trajectory_period_s=TRAJECTORY_PERIOD_S, namespace=self.namespace)
+                             truth=truth, trajectory_period_s=TRAJECTORY_PERIOD_S, namespace=self.namespace,
+                             policy=self.policy)
 
     def episode(self) -> Episode:
         result = self.search.finish(self.outcome)

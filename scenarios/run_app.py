@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.table import Table
 
 from autonomy.measures import MEASURES, SHOWN
-from autonomy.strategies.mission import STRATEGIES
+from autonomy.strategies.mission import check_strategy, strategy_argument
 from scenarios import catalog
 
 
@@ -42,8 +42,10 @@ def _campaign(args: argparse.Namespace) -> int:
 
     spec = CampaignSpec(tuple(_split(args.scenarios)), tuple(_split(args.strategies)), args.runs, args.seed, args.mode)
     for name in spec.strategies:
-        if name not in STRATEGIES:
-            raise catalog.ScenarioError(f"--strategies: unknown strategy {name!r}; known: {', '.join(STRATEGIES)}")
+        try:
+            check_strategy(name)
+        except ValueError as exc:
+            raise catalog.ScenarioError(f"--strategies: {exc}") from None
     records = run_campaign(spec, args.out, workers=args.workers, dask_address=args.dask,
                            scenario_dirs=args.scenario_dir, progress=not args.quiet)
     print(f"{len(records)} records in {args.out}")
@@ -72,7 +74,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
 
     run = sub.add_parser("run", help="run one episode and print the paper's measures (optionally a picture)")
     run.add_argument("--scenario", default="s1")
-    run.add_argument("--strategy", choices=tuple(STRATEGIES), default="hybrid")
+    run.add_argument("--strategy", type=strategy_argument, default="hybrid", metavar="NAME|policy:MODULE:CALLABLE",
+                     help="a built-in strategy or policy:package.module:callable (default hybrid)")
     run.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     run.add_argument("--scenario-index", type=int, default=0, help="replay a campaign episode: its scenario index")
     run.add_argument("--run-index", type=int, default=0, help="replay a campaign episode: its run index")

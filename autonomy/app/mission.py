@@ -20,7 +20,7 @@ from pathlib import Path
 
 from autonomy.field import FieldConfig, Platform, load_field
 from autonomy.search import Outcome, Truth, Wait, run_search
-from autonomy.strategies.mission import NEEDS_BELIEF, STRATEGIES
+from autonomy.strategies.mission import needs_belief, strategy_argument
 from autonomy.tomlconfig import ConfigError
 
 EXIT_FAILED, EXIT_ERROR, EXIT_LINK, EXIT_INTERRUPTED = 1, 2, 3, 130
@@ -118,7 +118,7 @@ def main(args: argparse.Namespace) -> int:
     else:
         truth_xy = None if platform is None else (platform.x_m, platform.y_m)
     truth = None if truth_xy is None else Truth(truth_xy, config.pass_radius_m, config.success_radius_m)
-    warmup_s = warm_up(config) if args.strategy in NEEDS_BELIEF or args.warm_up else 0.0
+    warmup_s = warm_up(config) if needs_belief(args.strategy) or args.warm_up else 0.0
     console.print(f"belief kernels ready ({warmup_s:.1f} s of processor time, not part of the search)")
     if args.warm_up:
         return 0
@@ -167,7 +167,7 @@ def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | Non
             if platform is not None:
                 vehicle.upload_exclusion(platform.x_m, platform.y_m, platform.radius_m)
                 zone = ExclusionZone(platform.x_m, platform.y_m, platform.radius_m, margin_m=args.margin)
-            belief = config.make_belief(_filter_rng(args.seed)) if args.strategy in NEEDS_BELIEF else None
+            belief = config.make_belief(_filter_rng(args.seed)) if needs_belief(args.strategy) else None
             vehicle.arm()
         except (VehicleError, ConnectionError) as exc:
             raise _SetUpError(str(exc)) from None
@@ -216,7 +216,9 @@ def add_parser(sub: argparse._SubParsersAction, field_ref_help: str = "") -> arg
                    "serial:///dev/ttyACM0:921600 (default udpin://0.0.0.0:14540)")
     p.add_argument("--sensor", default="socket://127.0.0.1:5760",
                    help="pyserial URL or device of the EZO-EC probe: /dev/ttyUSB0, socket://host:port")
-    p.add_argument("--strategy", choices=tuple(STRATEGIES), default="hybrid")
+    p.add_argument("--strategy", type=strategy_argument, default="hybrid", metavar="NAME|policy:MODULE:CALLABLE",
+                   help="hybrid, fast_cognitive, silkworm, infotaxis, or a policy (policy:package.module:callable "
+                   "or policy:path/to/file.py:callable; default hybrid)")
     p.add_argument("--field", "--scenario", dest="field", default="mondego", metavar="FILE|NAME",
                    help="the field file (site origin, probe calibration, platform, search and strategy "
                    "parameters, caps), or a scenario whose field part to use" + field_ref_help + " (default mondego)")

@@ -102,15 +102,21 @@ def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py
             OdourDetected(namespace=namespace), SourceDirectedVector(search, params, namespace=namespace)]),
         CrossflowVector(search, params, namespace=namespace),
     ])
+    return tree(search, params, switch, namespace=namespace)
+
+
+def tree(search: SearchParams, params: StrategyParams, switch: py_trees.behaviour.Behaviour, *, namespace: str,
+         name: str = "Hybrid Fast-Cognitive", reactive_name: str = "Hybrid OSL") -> py_trees.behaviour.Behaviour:
+    """The Hybrid's tree around ``switch``, the node that picks the behaviour when neither Source
+    Declaration nor Memory Recovery applies (the Detection Switch, or a policy's)."""
     deliberative = py_trees.composites.Sequence("Deliberative", memory=False, children=[
         DeriveParameters(namespace=namespace),
         py_trees.composites.Selector("Behaviour Selection", memory=False, children=[
             declaration_branch(search, params, namespace, approach=True), recovery_branch(search, params, namespace),
             switch]),
     ])
-    return py_trees.composites.Selector("Hybrid Fast-Cognitive", memory=False, children=[
+    return py_trees.composites.Selector(name, memory=False, children=[
         plume_search_branch(search, params, namespace),
-        reactive_branch("Hybrid OSL", search, params, deliberative, on_onset=True, on_loss=True,
+        reactive_branch(reactive_name, search, params, deliberative, on_onset=True, on_loss=True,
                         namespace=namespace),
     ])
-

@@ -19,6 +19,7 @@ from py_trees.common import Access, Status
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.ports import ConductivitySensor, Vehicle
 from autonomy.strategies import fast_cognitive, hybrid, infotaxis, silkworm
+from autonomy.strategies import policy as policies
 from autonomy.strategies.helm import Helm
 from autonomy.strategies.records import DecisionRecord
 from autonomy.strategies.state import KEYS, NAMESPACE
@@ -34,12 +35,41 @@ STRATEGIES: dict[str, Builder] = {
 NEEDS_BELIEF = frozenset({"hybrid", "fast_cognitive", "infotaxis"})
 
 
+def needs_belief(name: str) -> bool:
+    """Whether strategy ``name`` (built in, or a ``policy:...``) flies on a belief."""
+    return name in NEEDS_BELIEF or policies.is_policy(name)
+
+
+def check_strategy(name: str) -> str:
+    """``name`` if it is a built-in strategy or a policy that loads; a clear ValueError otherwise."""
+    if policies.is_policy(name):
+        policies.load_policy(name)
+    elif name not in STRATEGIES:
+        raise ValueError(f"unknown strategy {name!r}; known: {', '.join(STRATEGIES)}, "
+                         f"or {policies.PREFIX}package.module:callable")
+    return name
+
+
+def strategy_argument(value: str) -> str:
+    """argparse's ``type=`` for ``--strategy``: a built-in name or a policy that loads."""
+    import argparse
+
+    try:
+        return check_strategy(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def create_tree(name: str, search: SearchParams, strategy_params: StrategyParams, *,
-                namespace: str = NAMESPACE) -> py_trees.trees.BehaviourTree:
-    """The behaviour tree of strategy ``name`` (one of :data:`STRATEGIES`), configured but not set up:
-    it renders without a boat; :class:`Mission` binds the ports."""
-    if name not in STRATEGIES:
-        raise ValueError(f"unknown strategy {name!r}; known: {', '.join(STRATEGIES)}")
+                namespace: str = NAMESPACE, policy: policies.Policy | None = None) -> py_trees.trees.BehaviourTree:
+    """The behaviour tree of strategy ``name`` (one of :data:`STRATEGIES`, or ``policy:package.module:callable``:
+    the callable, or ``policy`` if given, flown in the Hybrid's tree), configured but not set up: it renders
+    without a boat; :class:`Mission` binds the ports."""
+    if policies.is_policy(name):
+        root = policies.build(search, strategy_params, namespace=namespace,
+                              policy=policy if policy is not None else policies.load_policy(name))
+        return py_trees.trees.BehaviourTree(root)
+    check_strategy(name)
     return py_trees.trees.BehaviourTree(STRATEGIES[name](search, strategy_params, namespace=namespace))
 
 
@@ -51,7 +81,8 @@ class MissionStatus(enum.StrEnum):
 
 
 class Mission:
-    """One search with one strategy. ``belief`` may be None for ``silkworm`` only.
+    """One search with one strategy. ``belief`` may be None for ``silkworm`` only. ``policy`` is the
+    callable of a ``policy:...`` strategy when the caller holds it already (see :func:`create_tree`).
 
     ``cpu_clock`` measures the processor time of each tick and decision for the reports; it never
     feeds a decision. One namespace holds one mission at a time; missions running side by side in one
@@ -62,8 +93,8 @@ class Mission:
 
     def __init__(self, strategy: str, vehicle: Vehicle, sensor: ConductivitySensor, belief: Any,
                  search: SearchParams, strategy_params: StrategyParams, *, namespace: str = NAMESPACE,
-                 cpu_clock: Callable[[], float] = time.perf_counter) -> None:
-        if strategy in NEEDS_BELIEF and belief is None:
+                 cpu_clock: Callable[[], float] = time.perf_counter, policy: policies.Policy | None = None) -> None:
+        if needs_belief(strategy) and belief is None:
             raise ValueError(f"strategy {strategy!r} needs a belief")
         if namespace in Mission._active:
             raise RuntimeError(f"blackboard namespace {namespace!r} is in use by another mission")
@@ -77,7 +108,7 @@ class Mission:
         self.status = MissionStatus.RUNNING
         self.failure: str | None = None  # why the mission failed, once it has
         self._closed = False
-        self.tree = create_tree(strategy, search, strategy_params, namespace=namespace)
+        self.tree = create_tree(strategy, search, strategy_params, namespace=namespace, policy=policy)
         Mission._active.add(namespace)
         try:
             _clear_namespace(namespace)

@@ -28,6 +28,7 @@ class Behaviour(enum.StrEnum):
     CAST = "cast"
     SPIRAL = "spiral"
     INFOTAXIS = "infotaxis"
+    POLICY_LEG = "policy_leg"  # a motion-level policy's leg (autonomy.strategies.policy)
 
 
 class Trigger(enum.StrEnum):

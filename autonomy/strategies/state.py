@@ -88,6 +88,8 @@ KEYS: dict[str, tuple[str, Callable[[], Any]]] = {
     "state/due": ("the decision due this tick (Due) or None", lambda: None),
     "state/parameters": ("belief-derived parameters of the decision being taken (BeliefParameters)", lambda: None),
     "state/summary": ("belief summary of the decision being taken", lambda: None),
+    "state/policy_action": ("a policy's answer at the decision being taken (Choice or (heading_rad, length_m))",
+                            lambda: None),
     "state/crossflow_sign": ("sign of the last crossflow deviation (0: none yet)", lambda: 0),
     "state/u1_m": ("U_t at the first Fast-Cognitive decision (alpha = U_t / U_1)", lambda: math.nan),
     "state/declared": ("the declared source position, once declared", lambda: None),
