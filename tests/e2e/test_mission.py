@@ -93,7 +93,8 @@ def _closest_approach_m(xy: list[tuple[float, float]], s: catalog.Scenario) -> f
 
 
 @pytest.mark.parametrize(("scenario", "strategy", "seed", "in_process"),
-                         [("mondego", "hybrid", 1, True), ("s1", "hybrid", 2, False)])
+                         [("mondego", "hybrid", 1, True), ("s1", "hybrid", 2, False),
+                          ("s1", "policy:autonomy.strategies.policy:hybrid_switch", 2, False)])
 def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed, in_process):
     s = catalog.load_scenario(scenario)
     sitl = sitl_factory(scenario, seed)
