@@ -67,6 +67,7 @@ def main() -> int:
     parser.add_argument("--eval-seed", type=int, default=0, help="campaign seed of the evaluation")
     parser.add_argument("--runs", type=int, default=200, help="evaluation runs per scenario and strategy (0: none)")
     parser.add_argument("--workers", type=int, default=2, help="evaluation worker processes")
+    parser.add_argument("--n-steps", type=int, default=256, help="PPO rollout length (decisions per update)")
     parser.add_argument("--out", default="runs/train")
     args = parser.parse_args()
     if args.train_seed <= args.eval_seed:
@@ -79,8 +80,8 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     env = Training(args.scenarios.split(","), args.train_seed)
-    model = PPO("MlpPolicy", env, n_steps=256, batch_size=64, n_epochs=5, gamma=0.995, learning_rate=3e-4,
-                seed=args.train_seed, device="cpu", verbose=1)
+    model = PPO("MlpPolicy", env, n_steps=args.n_steps, batch_size=min(64, args.n_steps), n_epochs=5, gamma=0.995,
+                learning_rate=3e-4, seed=args.train_seed, device="cpu", verbose=1)
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)
     env.close()

@@ -164,7 +164,7 @@ def simulate_together(scenario: Scenario, strategies: Sequence[str], seed: Episo
     changes the plume or the current, so the river is built (spun up) and stepped once for all, and
     each boat, its probe and its belief keep the streams they would have alone. Each episode is the one
     :func:`simulate` gives for that strategy, bit for bit (``tests/scenarios/test_episode.py``). If
-    anything raises on the way, the missions started are stopped (their blackboards released) first."""
+    anything raises on the way, the missions started release their blackboards first."""
     check_mode(mode)
     if not strategies:
         raise ValueError("simulate_together needs at least one strategy")

@@ -106,10 +106,12 @@ def test_report_table_matches_the_records(tmp_path):
 @pytest.mark.slow
 def test_real_episodes_are_the_same_on_the_pool_and_on_dask(tmp_path):
     """The real episode function: a 3-run campaign gives the same records (but for processor times)
-    through the process pool and through a Dask LocalCluster."""
+    through the process pool and through a Dask LocalCluster; a policy strategy flies on both, the
+    paper's switch as a policy as the built-in Hybrid."""
     from dask.distributed import Client, LocalCluster
 
-    spec = CampaignSpec(scenarios=("mondego",), strategies=("silkworm", "hybrid"), runs=3, campaign_seed=5)
+    policy = "policy:autonomy.strategies.policy:hybrid_switch"
+    spec = CampaignSpec(scenarios=("mondego",), strategies=("silkworm", "hybrid", policy), runs=3, campaign_seed=5)
     timing = ("revision", "computation_time_s", "search_time_s", "compute_per_decision_ms")
 
     def untimed(records):
@@ -119,8 +121,11 @@ def test_real_episodes_are_the_same_on_the_pool_and_on_dask(tmp_path):
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
         dask = run_campaign(spec, tmp_path / "dask", dask_client=client, progress=False)
-    assert len(pool) == len(dask) == 6
+    assert len(pool) == len(dask) == 9
     assert untimed(pool) == untimed(dask)
+    by_strategy = {name: untimed({**r, "strategy": "-"} for r in dask if r["strategy"] == name)
+                   for name in ("hybrid", policy)}
+    assert by_strategy["hybrid"] == by_strategy[policy] and len(by_strategy[policy]) == 3
 
 
 def test_jobs_group_the_strategies_of_a_run_and_skip_what_is_done():

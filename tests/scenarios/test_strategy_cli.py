@@ -1,6 +1,9 @@
-"""``osl tree``: the ASCII tree on stdout, a PNG and a .dot beside it, for every strategy."""
+"""``osl tree``: the ASCII tree on stdout, a PNG and a .dot beside it, for every strategy; policy
+strategies on ``osl run`` and ``osl campaign``."""
 
 from __future__ import annotations
+
+import json
 
 import pytest
 
@@ -31,3 +34,24 @@ def test_osl_tree_rejects_an_unknown_strategy(capsys):
     with pytest.raises(SystemExit):
         main(["tree", "--strategy", "gradient"])
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_osl_run_flies_a_policy_given_as_a_file(tmp_path, capsys):
+    path = tmp_path / "mine.py"
+    path.write_text("from autonomy.strategies.policy import hybrid_switch as act\n")
+    assert main(["run", "--scenario", "s1", "--strategy", f"policy:{path}:act", "--seed", "3", "--json"]) == 0
+    policy = json.loads(capsys.readouterr().out)
+    assert main(["run", "--scenario", "s1", "--strategy", "hybrid", "--seed", "3", "--json"]) == 0
+    hybrid = json.loads(capsys.readouterr().out)
+    timing = ("computation_time_s", "search_time_s", "compute_per_decision_ms")
+    assert {k: v for k, v in policy.items() if k not in timing} == {k: v for k, v in hybrid.items() if k not in timing}
+
+
+def test_osl_run_and_campaign_refuse_a_policy_that_does_not_load(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--strategy", "policy:no_such_module:act"])
+    assert "cannot import no_such_module" in capsys.readouterr().err
+    code = main(["campaign", "--scenarios", "s1", "--strategies", "hybrid,policy:autonomy:nothing", "--runs", "1",
+                 "--out", str(tmp_path / "c")])
+    assert code != 0
+    assert "--strategies: 'policy:autonomy:nothing': autonomy has no callable 'nothing'" in capsys.readouterr().err
