@@ -187,7 +187,8 @@ class OslEnv(gym.Env):
     def step(self, action: Any) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         if self._episode is None:
             raise RuntimeError("call reset() before step()")
-        if not self.action_space.contains(np.asarray(action, dtype=self.action_space.dtype)):
+        candidate = action if self.level == "decision" else np.asarray(action, dtype=np.float32)
+        if not self.action_space.contains(candidate):
             raise ValueError(f"action {action!r} is not in the action space {self.action_space}")
         if self._pending_end is not None:
             kind, value = "end", self._pending_end

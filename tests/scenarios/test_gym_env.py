@@ -114,7 +114,8 @@ def test_the_motion_level_takes_a_heading_and_a_length():
     env.close()
 
 
-@pytest.mark.parametrize(("level", "action"), [("decision", 4), ("decision", -1), ("motion", np.array([0.0, -1.0])),
+@pytest.mark.parametrize(("level", "action"), [("decision", 4), ("decision", -1), ("decision", 1.7),
+                                               ("motion", np.array([0.0, -1.0])),
                                                ("motion", np.array([9.0, 1.0]))])
 def test_an_action_outside_the_space_is_refused(level, action):
     env = OslEnv("s1", level=level)
