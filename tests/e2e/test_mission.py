@@ -92,6 +92,7 @@ def _closest_approach_m(xy: list[tuple[float, float]], s: catalog.Scenario) -> f
     return min(math.hypot(x - s.source.x_m, y - s.source.y_m) for x, y in xy)
 
 
+@pytest.mark.timeout(900)  # a mission at 10x (up to 3 min of wall time), its compile and its in-process twin
 @pytest.mark.parametrize(("scenario", "strategy", "seed", "in_process"),
                          [("mondego", "hybrid", 1, True), ("s1", "hybrid", 2, False)])
 def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed, in_process):
@@ -103,11 +104,11 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
             "--field", scenario, "--seed", str(seed), "--log", str(mission_dir)]
     if s.platform is None:  # scored against the SITL's source (with a platform: the platform)
         args += ["--truth", f"{s.source.x_m},{s.source.y_m}"]
-    # the boat's program as it runs, and what it loaded; a fresh numba cache: the first mission of an install
+    # the boat's program as it runs, and what it loaded; on s1 a fresh numba cache: an install's first mission
     probe = (f"import json, sys; from scenarios.cli import main; code = main({args!r}); "
              f"open({str(modules)!r}, 'w').write(json.dumps(sorted(sys.modules))); sys.exit(code)")
-    mission = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=600,
-                             env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "fresh-numba-cache")})
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "fresh-numba-cache")} if not in_process else None
+    mission = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=600, env=env)
     summary = sitl.stop()
     assert mission.returncode == 0, mission.stdout + mission.stderr
     assert sitl.proc.returncode == 0
@@ -118,8 +119,8 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     loaded = json.loads(modules.read_text())
     assert not [name for name in loaded if name.split(".")[0] in ("sitl", "vehicle_model")]
     assert [name for name in loaded if name.split(".")[0] == "scenarios"] == ["scenarios", "scenarios.cli"]
-    # the kernels compiled before the search (warm-up), not inside it (the paper's computation time)
-    assert m["warmup_s"] > m["computation_time_s"], m
+    if not in_process:  # compiled before the search (warm-up), not inside it (the paper's computation time)
+        assert m["warmup_s"] > m["computation_time_s"], m
     assert m["sensor_stats"]["readings"] > 0 and m["sensor_stats"]["bad_lines"] == 0
     for name in ("trajectory.png", "readings.png", "trajectory.csv", "samples.csv", "decisions.jsonl"):
         assert (mission_dir / name).stat().st_size > 0

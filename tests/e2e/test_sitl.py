@@ -405,11 +405,12 @@ def test_the_autonomy_ports_drive_the_sitl():
     port = free_port()
     with SitlProcess(["--speed", "8", "--mavlink", f"udpout://127.0.0.1:{port}", "--gcs", "none",
                       "--sensor-out", "tcp://127.0.0.1:0"]) as proc:
-        vehicle = MavsdkVehicle(f"udpin://127.0.0.1:{port}").connect()
+        vehicle = MavsdkVehicle(f"udpin://127.0.0.1:{port}")
         url = proc.ready["sensor"].replace("tcp://", "socket://")
-        sensor = EzoConductivitySensor(url, clock=lambda: vehicle.time_s, baseline_uScm=SCENARIO.sensor.baseline_uScm,
-                                       uScm_per_gpm3=SCENARIO.sensor.uScm_per_gpm3).start()
+        sensor = EzoConductivitySensor(url, clock=lambda: vehicle.time_s, calibration=SCENARIO.field.probe)
         try:
+            vehicle.connect()
+            sensor.start()
             assert vehicle.position_m() == pytest.approx(START, abs=0.05)
             assert vehicle.acceptance_radius_m == pytest.approx(NAV_ACC_RAD)
             vehicle.arm()
