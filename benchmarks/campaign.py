@@ -64,9 +64,9 @@ def main() -> None:
 def sharing(runs: int, strategies: list[str]) -> None:
     """Episodes per minute, one at a time and sharing one river per (scenario, run)."""
     scenarios = [load_scenario(s) for s in ("s1", "s2", "s3")]
-    walls = {}
+    walls, cpus = {}, {}
     for way in ("alone", "together"):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for s_index, scenario in enumerate(scenarios):
             for run in range(runs):
                 seed = EpisodeSeed(0, s_index, run)
@@ -75,12 +75,12 @@ def sharing(runs: int, strategies: list[str]) -> None:
                         simulate(scenario, strategy, seed)
                 else:
                     simulate_together(scenario, strategies, seed)
-        walls[way] = time.perf_counter() - t0
+        walls[way], cpus[way] = time.perf_counter() - t0, time.process_time() - c0
     n = runs * len(scenarios) * len(strategies)
-    rate = {way: 60 * n / wall for way, wall in walls.items()}
-    print(f"\nshared river, kinematic S1-S3, {n} episodes ({', '.join(strategies)}): one at a time "
-          f"{rate['alone']:.1f} episodes/min, together {rate['together']:.1f} episodes/min: "
-          f"{walls['alone'] / walls['together']:.2f}x")
+    rate = {way: 60 * n / cpu for way, cpu in cpus.items()}
+    print(f"\nshared river, kinematic S1-S3, {n} episodes ({', '.join(strategies)}), per processor minute: one at "
+          f"a time {rate['alone']:.1f}, together {rate['together']:.1f}: {cpus['alone'] / cpus['together']:.2f}x "
+          f"(wall {walls['alone']:.0f} s against {walls['together']:.0f} s, on a shared machine)")
 
 
 if __name__ == "__main__":
