@@ -35,8 +35,9 @@ from mavsdk.plugins.telemetry import Telemetry
 from pymavlink.dialects.v20 import common as ml
 
 from scenarios.catalog import BUILTIN_DIR, load_scenario
-from scenarios.sitl_app import SitlProcess, free_port
+from scenarios.sitl_app import SitlProcess
 from sitl.geo import LocalFrame
+from sitl.transports import free_port
 
 MONDEGO = load_scenario("mondego")
 FRAME = LocalFrame(MONDEGO.origin.lat_deg, MONDEGO.origin.lon_deg, MONDEGO.origin.alt_m)

@@ -21,7 +21,6 @@ import math
 import os
 import select
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -35,11 +34,11 @@ from sitl.autopilot import Autopilot, FenceCircle
 from sitl.clock import SimClock
 from sitl.ezo import EzoEc
 from sitl.geo import LocalFrame
-from sitl.links import TlogWriter, open_link
-from sitl.mavlink_px4 import Px4Frontend
+from sitl.mavlink import Px4Frontend, TlogWriter
 from sitl.probe import ConductivityProbe
 from sitl.serial_ports import SensorBoard, open_sensor_port
 from sitl.server import SitlServer
+from sitl.transports import open_link
 from sitl.world import Mooring, River, TruthLog, World
 from vehicle_model import plume as plume_model
 
@@ -130,13 +129,6 @@ def run(args: argparse.Namespace) -> int:
                                          "mavlink_bad_frames": sum(link.bad for link in server.frontend.links),
                                          "mavlink_errors": server.frontend.errors}), flush=True)
     return 0
-
-
-def free_port(kind: int = socket.SOCK_DGRAM) -> int:
-    """A port on 127.0.0.1 that was free a moment ago (UDP by default)."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class SitlProcess:

@@ -16,7 +16,9 @@ from collections.abc import Callable
 import numpy as np
 
 from sitl import guidance as gd
-from sitl.core import Ack, AutopilotCore, AutopilotParams, Event, FenceCircle, Mode, Status, Waypoint
+from sitl.autopilot_logic import AutopilotLogic
+from sitl.autopilot_params import AutopilotParams
+from sitl.vehicle_types import Ack, Event, FenceCircle, Mode, Status, Waypoint
 from vehicle_model import boat
 from vehicle_model.battery import BatteryParams
 from vehicle_model.hull import HullParams
@@ -33,7 +35,7 @@ def still_water(t_s: float, x_m: float, y_m: float) -> tuple[float, float]:
     return 0.0, 0.0
 
 
-class Autopilot(AutopilotCore):
+class Autopilot(AutopilotLogic):
     """PX4-like arming, modes, mission, reposition, offboard, geofence and failsafe on the ASV."""
 
     def __init__(self, params: AutopilotParams | None = None, hull: HullParams | None = None,

@@ -4,7 +4,7 @@ It moves straight to its goal at the commanded speed (GND_SPEED_TRIM, 0.5 m/s as
 simulations), unaffected by the current, with no hull, thrusters or battery drain, and goes all
 the way to each goal (acceptance radii do not apply). Everything else (arming, modes, mission,
 reposition, offboard, fence, parameters, events) is the autopilot's, from
-:class:`sitl.core.AutopilotCore`. With GF_ACTION 2 it stops exactly where its path meets an
+:class:`sitl.autopilot_logic.AutopilotLogic`. With GF_ACTION 2 it stops exactly where its path meets an
 exclusion circle grown by ASV_GF_MARGIN, reports the breach and holds there.
 """
 
@@ -13,12 +13,14 @@ from __future__ import annotations
 import math
 
 from sitl import guidance as gd
-from sitl.core import AutopilotCore, AutopilotParams, Status
+from sitl.autopilot_logic import AutopilotLogic
+from sitl.autopilot_params import AutopilotParams
+from sitl.vehicle_types import Status
 
 _FULL_PACK_V = 16.8  # a full 4S pack at rest, reported as the battery voltage
 
 
-class KinematicAgent(AutopilotCore):
+class KinematicAgent(AutopilotLogic):
     """Straight-line motion at the commanded speed, one move per tick of ``rate_hz``."""
 
     def __init__(self, params: AutopilotParams | None = None, start: tuple[float, float, float] = (0.0, 0.0, 0.0),

@@ -8,8 +8,9 @@ nobody listening).
   as you would ``/dev/ttyUSB0``. The slave is kept open here so the port survives clients
   coming and going; when nobody reads, what piles up beyond ``STALE_BYTES`` is flushed, so a
   new client sees at most a few seconds of old lines.
-- ``TcpPort``: listens on ``host:port`` (port 0 picks a free one; see ``address``); each client
-  gets every byte written and may send commands (pyserial: ``socket://host:port``).
+- ``TcpPort``: the project's one TCP server (``sitl.transports.TcpServer``) on ``host:port``
+  (port 0 picks a free one; see ``address``); each client gets every byte written (queued whole,
+  never a partial line) and may send commands (pyserial: ``socket://host:port``).
 """
 
 from __future__ import annotations
@@ -18,13 +19,13 @@ import contextlib
 import errno
 import fcntl
 import os
-import socket
 import struct
 import termios
 import tty
 from urllib.parse import urlparse
 
 from sitl.ezo import EzoEc
+from sitl.transports import TcpServer
 
 STALE_BYTES = 256
 
@@ -77,62 +78,18 @@ class PtyPort:
                 os.close(fd)
 
 
-class TcpPort:
+class TcpPort(TcpServer):
+    """The probe on TCP: every client gets every byte written and may send commands."""
+
     def __init__(self, host: str = "127.0.0.1", port: int = 5760) -> None:
-        self._server = socket.create_server((host, port), reuse_port=False)
-        self._server.setblocking(False)
-        self.address = self._server.getsockname()[:2]
-        self._clients: dict[int, socket.socket] = {}
-        self.dropped_bytes = 0
+        super().__init__(host, port)
 
     @property
     def url(self) -> str:
         return f"tcp://{self.address[0]}:{self.address[1]}"
 
-    def fds(self) -> list[int]:
-        return [self._server.fileno(), *self._clients]
-
-    def read(self, fd: int) -> bytes:
-        if fd == self._server.fileno():
-            with contextlib.suppress(BlockingIOError, InterruptedError):
-                conn, _ = self._server.accept()
-                conn.setblocking(False)
-                conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-                self._clients[conn.fileno()] = conn
-            return b""
-        conn = self._clients.get(fd)
-        if conn is None:
-            return b""
-        try:
-            data = conn.recv(4096)
-        except (BlockingIOError, InterruptedError):
-            return b""
-        except OSError:
-            data = b""
-        if not data:  # the client went away
-            self._drop(fd)
-        return data
-
-    def _drop(self, fd: int) -> None:
-        conn = self._clients.pop(fd, None)
-        if conn is not None:
-            conn.close()
-
     def write(self, data: bytes) -> None:
-        for fd, conn in list(self._clients.items()):
-            try:
-                sent = conn.send(data)
-            except (BlockingIOError, InterruptedError):
-                sent = 0
-            except OSError:
-                self._drop(fd)
-                continue
-            self.dropped_bytes += len(data) - sent
-
-    def close(self) -> None:
-        for fd in list(self._clients):
-            self._drop(fd)
-        self._server.close()
+        self.send(data)
 
 
 def open_sensor_port(spec: str) -> PtyPort | TcpPort:
@@ -169,6 +126,8 @@ class SensorBoard:
         out = self.device.poll(time_s)
         if out:
             self.port.write(out)
+        elif isinstance(self.port, TcpPort):
+            self.port.flush()  # what a slow client could not take yet
 
     def close(self) -> None:
         self.port.close()

@@ -26,8 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from sitl.clock import SimClock
-from sitl.links import TlogWriter
-from sitl.mavlink_px4 import Px4Frontend
+from sitl.mavlink import Px4Frontend, TlogWriter
 from sitl.serial_ports import SensorBoard
 from sitl.world import World
 

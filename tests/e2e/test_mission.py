@@ -8,7 +8,6 @@ import json
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -19,17 +18,12 @@ import pytest
 from pymavlink import mavutil
 
 from scenarios import catalog
+from sitl.transports import free_port
 
 pytestmark = pytest.mark.e2e
 SPEED = 10.0  # fast enough for CI, slow enough for MAVSDK's wall-clock timers (see README, SITL)
 MAV_CMD_DO_REPOSITION = 192
 MAV_CMD_COMPONENT_ARM_DISARM = 400
-
-
-def _free_port(kind: int) -> int:
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _osl(*args: str) -> list[str]:
@@ -38,7 +32,7 @@ def _osl(*args: str) -> list[str]:
 
 class Sitl:
     def __init__(self, scenario: str, seed: int, log: Path) -> None:
-        self.port = _free_port(socket.SOCK_DGRAM)
+        self.port = free_port()
         self.log = log
         self.proc = subprocess.Popen(
             _osl("sitl", "--scenario", scenario, "--seed", str(seed), "--speed", str(SPEED),
@@ -155,7 +149,7 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
 
 
 def test_mission_reports_an_absent_autopilot(tmp_path):
-    port = _free_port(socket.SOCK_DGRAM)
+    port = free_port()
     done = subprocess.run(_osl("mission", "--connect", f"udpin://127.0.0.1:{port}", "--timeout", "2",
                                "--log", str(tmp_path)), capture_output=True, text=True, timeout=60)
     assert done.returncode == 3

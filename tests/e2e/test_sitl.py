@@ -35,8 +35,9 @@ from mavsdk.plugins.telemetry import FlightMode, Telemetry
 from pymavlink.dialects.v20 import common as ml
 
 from scenarios.catalog import load_scenario
-from scenarios.sitl_app import SitlProcess, free_port
+from scenarios.sitl_app import SitlProcess
 from sitl.geo import LocalFrame
+from sitl.transports import free_port
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(240)]
 

@@ -12,7 +12,9 @@ from pymavlink.dialects.v20 import common as ml
 
 from sitl.autopilot import Autopilot, FenceCircle, Mode
 from sitl.geo import LocalFrame
-from sitl.mavlink_px4 import CAPABILITIES, Px4Frontend, decode_param, encode_param, mode_from_px4, px4_custom_mode
+from sitl.mavlink import Px4Frontend
+from sitl.mavlink.parameters import decode_param, encode_param
+from sitl.mavlink.px4 import CAPABILITIES, mode_from_px4, px4_custom_mode
 
 FRAME = LocalFrame(40.2010, -8.4235, 20.0)
 HOLD = (4 << 16) | (3 << 24)

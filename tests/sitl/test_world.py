@@ -15,8 +15,9 @@ from pymavlink.dialects.v20 import common as ml
 from scenarios.catalog import load_scenario
 from scenarios.sitl_app import build_sitl
 from sitl.autopilot import Autopilot
-from sitl.links import LinkUrl, TcpLink, TlogWriter, UdpLink, open_link
+from sitl.mavlink import TlogWriter
 from sitl.probe import ConductivityProbe
+from sitl.transports import LinkUrl, TcpLink, UdpLink, open_link
 from sitl.world import Mooring, River, TruthLog, World
 from vehicle_model import plume as plume_model
 

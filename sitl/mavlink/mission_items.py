@@ -1,4 +1,4 @@
-"""The MAVLink mission protocol, vehicle side: transfers and item conversion.
+"""Mission items, vehicle side: what an uploaded item is and what the autopilot makes of it.
 
 Items are kept as uploaded (``RawItem``, in the ``MISSION_ITEM_INT`` convention: global
 frames carry degrees * 1e7, local frames metres * 1e4) so a download returns exactly what
@@ -22,8 +22,8 @@ from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import common as ml
 
-from sitl.autopilot import FenceCircle, Waypoint
 from sitl.geo import DEG_E7, LocalFrame, ned_to_enu
+from sitl.vehicle_types import FenceCircle, Waypoint
 
 GLOBAL_FRAMES = frozenset({
     ml.MAV_FRAME_GLOBAL, ml.MAV_FRAME_GLOBAL_INT, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT,
@@ -158,20 +158,3 @@ def to_fence(items: list[RawItem], frame: LocalFrame) -> list[FenceCircle]:
         x, y = item.position(frame)
         circles.append(FenceCircle(x, y, float(item.param1)))
     return circles
-
-
-@dataclass
-class Upload:
-    """An upload in progress: the vehicle requests items one by one."""
-
-    link: object  # the sitl.mavlink_px4.Link it arrives on
-    partner: tuple[int, int]
-    mission_type: int
-    count: int
-    items: list[RawItem]
-    last_request_wall_s: float
-    retries: int = 0
-
-    @property
-    def next_seq(self) -> int:
-        return len(self.items)
