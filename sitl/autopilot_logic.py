@@ -22,6 +22,8 @@ from sitl.autopilot_params import INTEGER_FIELDS, AutopilotParams
 from sitl.clock import SimClock
 from sitl.vehicle_types import Ack, Event, FenceCircle, Mode, Status, Waypoint
 
+MIN_SPEED_MPS = 0.05  # slowest commandable speed: below it the ground-speed loop only sees GPS noise
+
 
 def _finite(*values: float) -> bool:
     return all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in values)
@@ -124,7 +126,12 @@ class AutopilotLogic:
             return Ack.denied(reason)
         self._armed = True
         self._emit("armed", "armed" + (" (forced)" if force else ""))
-        self._enter_hold("armed")
+        if self._mode is Mode.MISSION:  # as PX4: arming in a selected mode flies it
+            self._fly_item(from_here=True)
+        elif self._mode is Mode.OFFBOARD and self._offboard_setpoint is not None:
+            self._go_to(self._offboard_setpoint)
+        else:
+            self._enter_hold("armed")
         return Ack.accepted()
 
     def disarm(self) -> Ack:
@@ -143,17 +150,18 @@ class AutopilotLogic:
         if mode is Mode.HOLD:
             self._enter_hold("commanded")
             return Ack.accepted()
-        if not self._armed:
-            return Ack.denied(f"cannot enter {mode.name}: disarmed")
         if mode is Mode.MISSION:
             if not self._mission:
                 return Ack.denied("no mission uploaded")
             if self._mission_finished:
                 self._mission_current, self._mission_finished = 0, False
             self._set_mode(Mode.MISSION, "commanded")
-            self._fly_item(from_here=True)
+            if self._armed:  # disarmed, as PX4: Mission is selected and flown on arming
+                self._fly_item(from_here=True)
             return Ack.accepted()
         if mode is Mode.REPOSITION:
+            if not self._armed:
+                return Ack.denied("cannot enter REPOSITION: disarmed")
             if self._reposition_goal is None:
                 return Ack.denied("no reposition target: use reposition(x_m, y_m)")
             self._set_mode(Mode.REPOSITION, "commanded")
@@ -162,7 +170,8 @@ class AutopilotLogic:
         if self._offboard_setpoint is None:
             return Ack.denied("no offboard setpoint")
         self._set_mode(Mode.OFFBOARD, "commanded")
-        self._go_to(self._offboard_setpoint)
+        if self._armed:
+            self._go_to(self._offboard_setpoint)
         return Ack.accepted()
 
     def hold(self) -> Ack:
@@ -303,8 +312,9 @@ class AutopilotLogic:
     # ------------------------------------------------------------------ internals
 
     def _bad_speed(self, speed_mps: float) -> str:
-        if not (_finite(speed_mps) and 0 < speed_mps <= self._params.max_speed_mps):
-            return f"speed must be in (0, {self._params.max_speed_mps:g}] m/s (GND_SPEED_MAX), got {speed_mps!r}"
+        if not (_finite(speed_mps) and MIN_SPEED_MPS <= speed_mps <= self._params.max_speed_mps):
+            return (f"speed must be in [{MIN_SPEED_MPS:g}, {self._params.max_speed_mps:g}] m/s (GND_SPEED_MAX), "
+                    f"got {speed_mps!r}")
         return ""
 
     def _emit(self, kind: str, text: str, severity: str = "info", seq: int | None = None) -> None:

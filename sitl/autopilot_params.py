@@ -1,5 +1,9 @@
 """The autopilot's parameters: one frozen dataclass, each field under its PX4 name (ASV_* where
-PX4 has none), with unit, meaning and bounds in its metadata, validated on construction."""
+PX4 has none), with unit, meaning and bounds in its metadata, validated on construction.
+
+Where PX4 documents a range (its parameter reference: ``@min``/``@max``), the bounds are PX4's,
+so a ground station's PARAM_SET is refused here exactly where PX4 refuses it.
+"""
 
 from __future__ import annotations
 
@@ -28,11 +32,14 @@ class AutopilotParams:
     The controller gains were tuned on the default hull in currents up to 1.5 m/s.
     """
 
-    nav_acc_rad_m: float = field(default=1.0, metadata=pspec("NAV_ACC_RAD", "acceptance radius of goals", "m", gt=0))
+    nav_acc_rad_m: float = field(default=1.0, metadata=pspec("NAV_ACC_RAD", "acceptance radius of goals", "m",
+                                                                              min=0.05, max=200.0))
     cruise_speed_mps: float = field(
-        default=0.5, metadata=pspec("GND_SPEED_TRIM", "ground speed between goals (the paper: 0.5 m/s)", "m/s", gt=0)
+        default=0.5, metadata=pspec("GND_SPEED_TRIM", "ground speed between goals (the paper: 0.5 m/s)", "m/s", gt=0,
+                                     max=40.0)
     )
-    max_speed_mps: float = field(default=2.0, metadata=pspec("GND_SPEED_MAX", "highest commandable speed", "m/s", gt=0))
+    max_speed_mps: float = field(default=2.0, metadata=pspec("GND_SPEED_MAX", "highest commandable speed", "m/s", gt=0,
+                                                                              max=40.0))
     l1_distance_m: float = field(default=3.0, metadata=pspec("GND_L1_DIST", "pure-pursuit look-ahead", "m", gt=0))
     hold_gain: float = field(
         default=0.5, metadata=pspec("ASV_HOLD_P", "station keeping: speed per metre off the point", "1/s", gt=0)
@@ -92,7 +99,8 @@ class AutopilotParams:
         default=3.0, metadata=pspec("ASV_GF_PRED_T", "fence look-ahead time at the present speed", "s", min=0)
     )
     battery_capacity_mah: float = field(
-        default=18000.0, metadata=pspec("BAT_CAPACITY", "pack capacity for the remaining estimate", "mAh", gt=0)
+        default=18000.0, metadata=pspec("BAT_CAPACITY", "pack capacity for the remaining estimate", "mAh", gt=0,
+                                                                                max=100000.0)
     )
     battery_low_threshold: float = field(
         default=0.15, metadata=pspec("BAT_LOW_THR", "remaining fraction that raises battery_low", "", min=0, max=1)
@@ -103,11 +111,11 @@ class AutopilotParams:
     )
     offboard_loss_timeout_s: float = field(
         default=1.0, metadata=pspec("COM_OF_LOSS_T", "offboard setpoint loss timeout (front-ends apply it on "
-                                    "the wall clock and call failsafe)", "s", gt=0)
+                                    "the wall clock and call failsafe)", "s", gt=0, max=60.0)
     )
     datalink_loss_timeout_s: float = field(
         default=10.0, metadata=pspec("COM_DL_LOSS_T", "ground-link loss timeout (front-ends apply it on the "
-                                     "wall clock and call failsafe)", "s", gt=0)
+                                     "wall clock and call failsafe)", "s", min=5.0, max=300.0)
     )
 
     def __post_init__(self) -> None:

@@ -68,7 +68,7 @@ class LocalFrame:
 
     def to_local(self, lat_deg: float, lon_deg: float, alt_m: float | None = None) -> tuple[float, float, float]:
         """(lat, lon[, alt AMSL]) to local ENU metres; a missing altitude means the origin's."""
-        if not (math.isfinite(lat_deg) and math.isfinite(lon_deg)) or abs(lat_deg) > 90.0:
+        if not (math.isfinite(lat_deg) and math.isfinite(lon_deg)) or abs(lat_deg) > 90.0 or abs(lon_deg) > 180.0:
             raise ValueError(f"not a geodetic position: lat {lat_deg} deg, lon {lon_deg} deg")
         alt = self.alt_m if alt_m is None or not math.isfinite(alt_m) else alt_m
         e, n, u = pymap3d.geodetic2enu(lat_deg, lon_deg, alt, self.lat_deg, self.lon_deg, self.alt_m)

@@ -66,6 +66,13 @@ class Command:
 CommandHandler = Callable[["Link", Command], Outcome]
 
 
+def int_arg(value: float, what: str, low: int = -(2**31), high: int = 2**31 - 1) -> int:
+    """A command parameter that must be a whole number in [low, high]; ValueError (-> DENIED) otherwise."""
+    if not (math.isfinite(value) and value == int(value) and low <= value <= high):
+        raise ValueError(f"{what} must be a whole number in [{low}, {high}], got {value!r}")
+    return int(value)
+
+
 class Commands:
     """The command dispatcher and the flight commands."""
 
@@ -132,9 +139,12 @@ class Commands:
         return outcome_of(self.fe.ap.set_mode(mode))
 
     def _cmd_set_mode(self, link: Link, cmd: Command) -> Outcome:
-        if not int(cmd.p(1)) & ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        base = int_arg(cmd.p(1), "DO_SET_MODE base mode (param1)", 0, 255)
+        if not base & ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return denied("only PX4 custom modes are supported")
-        return self.set_mode(mode_from_px4(int(cmd.p(2)), int(cmd.p(3))))
+        main = int_arg(cmd.p(2), "DO_SET_MODE main mode (param2)", 0, 255)
+        sub = int_arg(cmd.p(3), "DO_SET_MODE sub mode (param3)", 0, 255) if math.isfinite(cmd.p(3)) else 0
+        return self.set_mode(mode_from_px4(main, sub))
 
     def _on_set_mode(self, link: Link, msg, source) -> None:
         """The deprecated SET_MODE message (MAVProxy's ``mode`` command)."""
@@ -161,6 +171,8 @@ class Commands:
                 return None
         if lat == 0 and lon == 0:
             return None
+        if abs(lat) > 90e7 or abs(lon) > 180e7:
+            raise ValueError(f"position out of range: lat {lat / 1e7:g} deg, lon {lon / 1e7:g} deg")
         return self.fe.frame.from_e7(int(lat), int(lon))
 
     def _cmd_reposition(self, link: Link, cmd: Command) -> Outcome:
@@ -173,11 +185,15 @@ class Commands:
         return outcome_of(self.fe.ap.reposition(target[0], target[1], speed_mps))
 
     def _cmd_change_speed(self, link: Link, cmd: Command) -> Outcome:
-        speed = cmd.p(2)
+        """param1 speed type (0 airspeed, 1 ground speed or unset: the boat's speed; 2, 3 climb and
+        descent: not on a boat), param2 m/s (-1 no change, -2 back to GND_SPEED_TRIM)."""
+        kind, speed = cmd.p(1), cmd.p(2)
+        if not (kind in (0, 1) or math.isnan(kind)):
+            return denied(f"DO_CHANGE_SPEED: speed type (param1) must be 0 or 1 on a boat, got {kind!r}")
+        if speed == -1:
+            return ACCEPTED
         if speed == -2:
             return outcome_of(self.fe.ap.set_speed(self.fe.parameters.get("GND_SPEED_TRIM")))
-        if not (math.isfinite(speed) and speed > 0):
-            return ACCEPTED  # -1: no change
         return outcome_of(self.fe.ap.set_speed(float(speed)))
 
     # ----------------------------------------------------------------- mission
@@ -185,16 +201,16 @@ class Commands:
     def _cmd_mission_start(self, link: Link, cmd: Command) -> Outcome:
         first = cmd.p(1)
         if math.isfinite(first) and first > 0:
-            ack = self.fe.missions.set_current(int(first))
+            ack = self.fe.missions.set_current(int_arg(first, "MISSION_START first item (param1)", 0, 65535))
             if not ack.ok:
                 return outcome_of(ack)
         return outcome_of(self.fe.ap.start_mission())
 
     def _cmd_set_mission_current(self, link: Link, cmd: Command) -> Outcome:
         seq = cmd.p(1)
-        if not math.isfinite(seq) or seq < 0:
-            return ACCEPTED
-        return outcome_of(self.fe.missions.set_current(int(seq)))
+        if seq == -1:
+            return ACCEPTED  # -1: no change
+        return outcome_of(self.fe.missions.set_current(int_arg(seq, "mission item (param1)", 0, 65535)))
 
     def _cmd_pause_continue(self, link: Link, cmd: Command) -> Outcome:
         if cmd.p(1) == 0:

@@ -30,6 +30,7 @@ from pymavlink.dialects.v20 import common as ml
 from sitl.autopilot import Autopilot
 from sitl.geo import LocalFrame
 from sitl.mavlink.commands import Commands
+from sitl.mavlink.ftp import FtpRefusal
 from sitl.mavlink.link import Link
 from sitl.mavlink.mission_transfer import MissionTransfer
 from sitl.mavlink.offboard import Offboard
@@ -45,6 +46,20 @@ log = logging.getLogger("sitl.mavlink")
 MAX_READS = 64  # datagrams handled per readable socket per loop turn
 STATUSTEXT_LEN = 50
 UNADDRESSED = frozenset({"HEARTBEAT", "PING", "TIMESYNC"})  # messages without a target
+
+
+def statustext_chunks(data: bytes, size: int = STATUSTEXT_LEN) -> list[bytes]:
+    """``data`` in pieces of at most ``size`` bytes, each ending after a space where there is one
+    (a word longer than ``size`` is cut): joined again they are ``data``."""
+    chunks = []
+    while len(data) > size:
+        cut = data.rfind(b" ", 0, size) + 1
+        if cut <= 0:
+            cut = size
+        chunks.append(data[:cut])
+        data = data[cut:]
+    chunks.append(data)
+    return chunks
 
 
 class Px4Frontend:
@@ -63,11 +78,12 @@ class Px4Frontend:
         self.parameters = ParameterServer(self)
         self.missions = MissionTransfer(self)
         self.offboard = Offboard(self)
+        self.ftp = FtpRefusal(self)
         self.commands.table.update(self.telemetry.commands())
         self._handlers: dict[str, Callable] = {
             "HEARTBEAT": self._on_heartbeat, "PING": self._on_ping, "TIMESYNC": self._on_timesync,
             **self.commands.handlers(), **self.offboard.handlers(), **self.parameters.handlers(),
-            **self.missions.handlers(),
+            **self.missions.handlers(), **self.ftp.handlers(),
         }
         self._gcs_heartbeat_wall: float | None = None
         self._link_lost = False
@@ -118,9 +134,9 @@ class Px4Frontend:
                 self.tlog.write(bytes(msg.get_msgbuf()), self.unix())
             try:
                 self._dispatch(link, msg)
-            except Exception:
+            except Exception as exc:  # counted, one line: no input may stop the loop or flood the log
                 self.errors += 1
-                log.exception("error handling %s from %s", msg.get_type(), link.name)
+                log.warning("error handling %s from %s: %s: %s", msg.get_type(), link.name, type(exc).__name__, exc)
 
     def _dispatch(self, link: Link, msg) -> None:
         mtype = msg.get_type()
@@ -140,9 +156,9 @@ class Px4Frontend:
     def send(self, link: Link, msg) -> None:
         try:
             frame = bytes(msg.pack(link.tx))
-        except Exception:
+        except Exception as exc:
             self.errors += 1
-            log.exception("cannot pack %s", msg.get_type())
+            log.warning("cannot pack %s: %s: %s", msg.get_type(), type(exc).__name__, exc)
             return
         link.transport.send(frame)
         if self.tlog is not None:
@@ -153,15 +169,15 @@ class Px4Frontend:
             self.send(link, msg)
 
     def statustext(self, text: str, severity: int = ml.MAV_SEVERITY_INFO) -> None:
-        """A STATUSTEXT to every link, in 50-byte chunks (with an id) when longer."""
+        """A STATUSTEXT to every link; longer than 50 bytes: chunks with an id, cut at spaces."""
         data = text.encode("ascii", "replace")
         if len(data) <= STATUSTEXT_LEN:
             self.broadcast(ml.MAVLink_statustext_message(severity, data, 0, 0))
             return
         self._statustext_id = self._statustext_id % 65535 + 1
-        chunks = [data[i:i + STATUSTEXT_LEN] for i in range(0, len(data), STATUSTEXT_LEN)]
+        chunks = statustext_chunks(data)
         if len(chunks[-1]) == STATUSTEXT_LEN:
-            chunks.append(b"")
+            chunks.append(b"")  # a full last chunk would leave the receiver waiting for more
         for seq, chunk in enumerate(chunks):
             self.broadcast(ml.MAVLink_statustext_message(severity, chunk, self._statustext_id, seq))
 
@@ -213,9 +229,9 @@ class Px4Frontend:
         for ev in events:
             try:
                 self._on_event(ev)
-            except Exception:
+            except Exception as exc:
                 self.errors += 1
-                log.exception("error forwarding event %s", ev)
+                log.warning("error forwarding event %s: %s: %s", ev.kind, type(exc).__name__, exc)
 
     def _on_event(self, ev: Event) -> None:
         self.missions.on_event(ev)

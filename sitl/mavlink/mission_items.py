@@ -90,7 +90,11 @@ class RawItem:
     def position(self, frame: LocalFrame) -> tuple[float, float]:
         """The item's (x, y) in local ENU metres."""
         if self.frame in GLOBAL_FRAMES:
-            return frame.from_e7(self.x, self.y)
+            try:
+                return frame.from_e7(self.x, self.y)
+            except ValueError as exc:
+                code = ml.MAV_MISSION_INVALID_PARAM5_X if abs(self.x) > 90 * DEG_E7 else ml.MAV_MISSION_INVALID_PARAM6_Y
+                raise MissionError(code, f"item {self.seq}: {exc}") from None
         if self.frame == ml.MAV_FRAME_LOCAL_NED:
             east, north, _ = ned_to_enu(self.x / LOCAL_SCALE, self.y / LOCAL_SCALE)
             return east, north

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 from pymavlink.dialects.v20 import common as ml
 
 from sitl.geo import ned_to_enu
+from sitl.mavlink.mission_items import GLOBAL_FRAMES
 from sitl.vehicle_types import Mode, Status
 
 if TYPE_CHECKING:
@@ -24,6 +25,7 @@ class Offboard:
         self.fe = fe
         self.last_setpoint_wall: float | None = None
         self.lost = False
+        self.rejected = 0  # setpoints that were not a position
 
     def handlers(self) -> dict[str, Callable]:
         return {"SET_POSITION_TARGET_LOCAL_NED": self._on_target_local,
@@ -61,11 +63,21 @@ class Offboard:
         if msg.type_mask & POSITION_IGNORED == POSITION_IGNORED:
             self.fe.warn_once("offboard-mask", "Offboard: only position setpoints are supported")
             return
-        x, y = self.fe.frame.from_e7(msg.lat_int, msg.lon_int)
+        if msg.coordinate_frame not in GLOBAL_FRAMES:
+            self.fe.warn_once(f"offboard-frame-{msg.coordinate_frame}",
+                              f"Offboard: frame {msg.coordinate_frame} not supported (a global frame)")
+            return
+        try:
+            x, y = self.fe.frame.from_e7(msg.lat_int, msg.lon_int)
+        except ValueError as exc:
+            self.rejected += 1
+            self.fe.warn_once("offboard-position", f"Offboard: setpoint ignored: {exc}")
+            return
         self._setpoint(x, y)
 
     def _setpoint(self, x_m: float, y_m: float) -> None:
         if not (math.isfinite(x_m) and math.isfinite(y_m)):
+            self.rejected += 1
             return
         self.fe.ap.set_offboard_setpoint(x_m, y_m)
         self.last_setpoint_wall = self.fe.wall()

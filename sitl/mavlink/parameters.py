@@ -22,8 +22,12 @@ if TYPE_CHECKING:
 LINK_PARAMS: dict[str, float] = {
     "NAV_DLL_ACT": 1.0,  # data-link loss (COM_DL_LOSS_T) action: 0 only warn, anything else holds
     "MIS_TAKEOFF_ALT": 0.0,  # read by MAVSDK's Action plugin; meaningless on the water
+    "SYS_FAILURE_EN": 0.0,  # 1: MAV_CMD_INJECT_FAILURE is accepted (as PX4, off by default)
 }
-INT_PARAMS = frozenset({"NAV_DLL_ACT", "GF_ACTION"})
+LINK_PARAM_RANGES: dict[str, tuple[float, float]] = {  # PX4's documented min/max
+    "NAV_DLL_ACT": (0.0, 6.0), "MIS_TAKEOFF_ALT": (-1000.0, 80.0), "SYS_FAILURE_EN": (0.0, 1.0),
+}
+INT_PARAMS = frozenset({"NAV_DLL_ACT", "GF_ACTION", "SYS_FAILURE_EN"})
 
 
 def encode_param(value: float, param_type: int) -> float:
@@ -104,7 +108,11 @@ class ParameterServer:
         if not math.isfinite(value):
             self.fe.statustext(f"{name}: value must be finite", ml.MAV_SEVERITY_WARNING)
         elif name in self.link_params:
-            self.link_params[name] = value
+            low, high = LINK_PARAM_RANGES[name]
+            if not low <= value <= high or (name in INT_PARAMS and value != int(value)):
+                self.fe.statustext(f"{name}: {value:g} is out of range ({low:g} to {high:g})", ml.MAV_SEVERITY_WARNING)
+            else:
+                self.link_params[name] = value
         else:
             ack = self.fe.ap.set_param(name, value)
             if not ack.ok:

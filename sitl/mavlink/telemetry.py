@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 from pymavlink.dialects.v20 import common as ml
 
 from sitl.geo import compass_cdeg, enu_yaw_to_ned
-from sitl.mavlink.commands import ACCEPTED, UNSUPPORTED, Command, Outcome
+from sitl.mavlink.commands import ACCEPTED, UNSUPPORTED, Command, Outcome, denied, int_arg
 from sitl.mavlink.px4 import CAPABILITIES, FLIGHT_SW_VERSION, UID, px4_custom_mode
 from sitl.vehicle_types import Mode, Status
 
@@ -94,13 +94,16 @@ class Telemetry:
         }
 
     def _cmd_request_message(self, link: Link, cmd: Command) -> Outcome:
-        msg = self.build(int(cmd.p(1)))
+        msg = self.build(int_arg(cmd.p(1), "message id (param1)", 0, 2**24 - 1))
         return UNSUPPORTED if msg is None else Outcome(ml.MAV_RESULT_ACCEPTED, reply=msg)
 
     def _cmd_set_message_interval(self, link: Link, cmd: Command) -> Outcome:
-        msg_id, interval_us = int(cmd.p(1)), cmd.p(2)
+        msg_id, interval_us = int_arg(cmd.p(1), "message id (param1)", 0, 2**24 - 1), cmd.p(2)
         if msg_id not in STREAMS:
             return UNSUPPORTED
+        if not math.isfinite(interval_us):
+            return denied(f"SET_MESSAGE_INTERVAL: interval (param2) must be a number of microseconds, "
+                          f"got {interval_us!r}")
         if interval_us == 0:
             period = link.default_period_s(msg_id)
         elif interval_us < 0:
@@ -112,7 +115,7 @@ class Telemetry:
         return ACCEPTED
 
     def _cmd_get_message_interval(self, link: Link, cmd: Command) -> Outcome:
-        msg_id = int(cmd.p(1))
+        msg_id = int_arg(cmd.p(1), "message id (param1)", 0, 2**24 - 1)
         if msg_id not in STREAMS:
             return UNSUPPORTED
         period = link.intervals_s[msg_id]
@@ -144,11 +147,19 @@ def _heartbeat(t: Telemetry, s: Snapshot):
 
 
 def _sys_status(t: Telemetry, s: Snapshot):
+    """Sensor bits present / enabled / healthy. GEOFENCE: present always, enabled while a fence
+    is loaded and GF_ACTION acts on it, healthy unless the hull is inside a circle (a breach)."""
     st = s.status
-    armable = st.armed or t.fe.ap.prearm_check() is None  # MAVSDK's is_armable
+    ap = t.fe.ap
+    armable = st.armed or ap.prearm_check() is None  # MAVSDK's is_armable
     health = SENSORS if armable else SENSORS & ~ml.MAV_SYS_STATUS_PREARM_CHECK
+    present, enabled = SENSORS | ml.MAV_SYS_STATUS_GEOFENCE, SENSORS
+    if ap.fence and t.fe.parameters.get("GF_ACTION", 0.0) > 0:
+        enabled |= ml.MAV_SYS_STATUS_GEOFENCE
+    if not any(math.hypot(st.x_m - c.x_m, st.y_m - c.y_m) < c.radius_m for c in ap.fence):
+        health |= ml.MAV_SYS_STATUS_GEOFENCE
     return ml.MAVLink_sys_status_message(
-        SENSORS, SENSORS, health, 250, _clamp_u16(st.battery_voltage_v * 1000),
+        present, enabled, health, 250, _clamp_u16(st.battery_voltage_v * 1000),
         _clamp_i16(st.battery_current_a * 100), _percent(st.battery_remaining), 0, 0, 0, 0, 0, 0)
 
 

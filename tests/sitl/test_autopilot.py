@@ -40,11 +40,12 @@ def test_arming_is_denied_with_a_reason():
     assert "inside exclusion circle 0" in reason and reason == fenced.prearm_check()
 
 
-def test_moving_modes_need_arming_and_a_target():
+def test_moving_modes_need_a_target_and_reposition_needs_arming():
     ap = Autopilot()
-    for mode in (Mode.MISSION, Mode.REPOSITION, Mode.OFFBOARD):
-        assert "disarmed" in ap.set_mode(mode).reason
+    assert "disarmed" in ap.set_mode(Mode.REPOSITION).reason
     assert "disarmed" in ap.reposition(5.0, 0.0).reason
+    assert ap.set_mode(Mode.MISSION).reason == "no mission uploaded"
+    assert ap.set_mode(Mode.OFFBOARD).reason == "no offboard setpoint"
     assert ap.set_mode(Mode.HOLD).ok
     ap.arm()
     assert ap.set_mode(Mode.MISSION).reason == "no mission uploaded"
@@ -114,6 +115,45 @@ def test_mission_items_with_hold_times_and_speeds():
     assert 5.0 + 9.0 / 1.0 < leg < 5.0 + 10.0 / 0.5  # held 5 s, then flew at 1 m/s
     s = ap.status()
     assert (s.mission_count, s.mission_current, s.mission_finished, s.goal_reached) == (3, 2, True, True)
+
+
+def test_mission_selected_while_disarmed_is_flown_on_arming_as_px4_does():
+    ap = Autopilot()
+    assert ap.upload_mission([Waypoint(6.0, 0.0)]).ok
+    assert ap.set_mode(Mode.MISSION).ok
+    ap.step(5.0)
+    st = ap.status()
+    assert st.mode is Mode.MISSION and not st.armed and math.hypot(st.x_m, st.y_m) < 0.05  # selected, not flown
+    assert ap.arm().ok and ap.status().mode is Mode.MISSION
+    ap.step(40.0)
+    assert ap.status().mission_finished and ap.status().x_m > 5.0
+
+
+def test_offboard_selected_while_disarmed_goes_on_arming():
+    ap = Autopilot()
+    ap.set_offboard_setpoint(0.0, 5.0)
+    assert ap.set_mode(Mode.OFFBOARD).ok and ap.status().goal is None
+    ap.arm()
+    assert ap.status().mode is Mode.OFFBOARD and ap.status().goal == (0.0, 5.0)
+
+
+def test_speeds_below_the_minimum_or_not_finite_are_refused():
+    ap = Autopilot()
+    ap.arm()
+    for bad in (1e-30, 0.0, -1.0, math.nan, math.inf, 1e30):
+        ack = ap.set_speed(bad)
+        assert not ack.ok and "speed must be in [0.05, 2]" in ack.reason, bad
+    assert ap.set_speed(0.05).ok
+
+
+def test_px4_documented_parameter_ranges():
+    ap = Autopilot()
+    for name, bad in (("NAV_ACC_RAD", 1e30), ("NAV_ACC_RAD", 0.01), ("GND_SPEED_MAX", 41.0),
+                      ("COM_DL_LOSS_T", 1.0), ("COM_OF_LOSS_T", 61.0), ("BAT_CAPACITY", 1e6)):
+        before = ap.get_param(name)
+        ack = ap.set_param(name, bad)
+        assert not ack.ok and "out of range" in ack.reason and ap.get_param(name) == before, (name, bad)
+    assert ap.set_param("NAV_ACC_RAD", 200.0).ok and ap.set_param("NAV_ACC_RAD", 0.05).ok
 
 
 def test_mission_upload_is_validated_and_current_item_can_be_set():
