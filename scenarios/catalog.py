@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from autonomy.config import SearchParams, StrategyParams
+from sitl.faults import Faults
 from sitl.probe import SensorSpec
 from vehicle_model.environment import Domain, FlowParams, PlumeParams, Source, spec
 
@@ -80,6 +81,7 @@ class Scenario:
         default=5.0, metadata=spec("declared or passed within this distance of the source: success", "m", gt=0)
     )
     strategy: StrategyParams = field(default_factory=StrategyParams)
+    faults: Faults = field(default_factory=Faults)  # what the SITL injects (sitl.faults); default none
 
     @property
     def id(self) -> str:

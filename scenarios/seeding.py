@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-CHILDREN: tuple[str, ...] = ("plume", "current", "sensor", "filter", "strategy", "vehicle")
+CHILDREN: tuple[str, ...] = ("plume", "current", "sensor", "filter", "strategy", "vehicle", "faults")
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ prints ``osl sitl done {json}`` with the achieved real-time factor.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -33,6 +34,8 @@ from scenarios.seeding import EpisodeSeed
 from sitl.autopilot import Autopilot, FenceCircle
 from sitl.clock import SimClock
 from sitl.ezo import EzoEc
+from sitl.faults import FaultInjector, Faults
+from sitl.faulty_link import FaultyLink
 from sitl.geo import LocalFrame
 from sitl.mavlink import Px4Frontend, TlogWriter
 from sitl.probe import ConductivityProbe
@@ -49,9 +52,12 @@ DEFAULT_API = "udpout://127.0.0.1:14540"
 
 def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink: list[str] | None = None,
                gcs: str | None = None, sensor_out: str | None = None, log_dir: str | Path | None = None,
-               scenario_fence: bool = True, boot_unix_s: float | None = None, bind: str | None = None) -> SitlServer:
+               scenario_fence: bool = True, boot_unix_s: float | None = None, bind: str | None = None,
+               faults: Faults | None = None) -> SitlServer:
+    """``faults``: what to inject (default: the scenario's ``[faults]``)."""
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f"--speed must be > 0, got {speed}")
+    faults = scenario.faults if faults is None else faults
     gens = EpisodeSeed(seed, 0, 0).generators()
     state = plume_model.init_plume(scenario.domain, scenario.source, scenario.flow, scenario.plume, gens["plume"])
     state = plume_model.spin_up(state, gens["plume"])
@@ -67,17 +73,27 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
     tlog = TlogWriter(Path(log_dir) / "sitl.tlog") if log_dir is not None else None
     frontend = Px4Frontend(autopilot, frame, boot_unix_s=time.time() if boot_unix_s is None else boot_unix_s,
                            tlog=tlog)
+    injector = FaultInjector(faults, gens["faults"], truth.event if truth is not None else None) if faults.any \
+        else None
+    if injector is not None:
+        injector.on_gps = lambda lost: frontend.failures.set("gps", "schedule", lost)
+
+    def link(name: str, url: str):
+        transport = open_link(url, bind=bind)
+        return FaultyLink(transport, name, injector, frontend.wall) if injector and faults.on_link(name) else transport
+
     try:
         for i, url in enumerate(mavlink or []):
-            frontend.add_link(f"api{i}" if i else "api", open_link(url, bind=bind), onboard=True)
+            frontend.add_link(f"api{i}" if i else "api", link(f"api{i}" if i else "api", url), onboard=True)
         if gcs:
-            frontend.add_link("gcs", open_link(gcs, bind=bind))
+            frontend.add_link("gcs", link("gcs", gcs))
         sensor = None
         if sensor_out:
             decimals = max(0, -math.floor(math.log10(scenario.sensor.resolution_uScm))) \
                 if scenario.sensor.resolution_uScm > 0 else 2
-            ezo = EzoEc(probe.read, default_interval_s=1.0 / scenario.sensor.rate_hz, decimals=decimals)
-            sensor = SensorBoard(open_sensor_port(sensor_out), ezo)
+            read = injector.stuck_reading(probe.read) if injector is not None else probe.read
+            ezo = EzoEc(read, default_interval_s=1.0 / scenario.sensor.rate_hz, decimals=decimals)
+            sensor = SensorBoard(open_sensor_port(sensor_out), ezo, injector)
     except OSError:
         for link in frontend.links:
             link.transport.close()
@@ -85,10 +101,11 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
     if scenario_fence and scenario.source.exclusion_radius_m > 0:
         frontend.preload_fence([FenceCircle(scenario.source.x_m, scenario.source.y_m,
                                             scenario.source.exclusion_radius_m)])
-    server = SitlServer(world, frontend, SimClock(PHYSICS_RATE_HZ, speed), sensor, tlog)
+    server = SitlServer(world, frontend, SimClock(PHYSICS_RATE_HZ, speed), sensor, tlog, faults=injector)
     if log_dir is not None:
         meta = {"scenario": scenario.id, "seed": seed, "speed": speed, "origin": asdict(scenario.origin),
-                "start": asdict(scenario.start), "source": asdict(scenario.source), "addresses": addresses(server)}
+                "start": asdict(scenario.start), "source": asdict(scenario.source), "addresses": addresses(server),
+                "faults": asdict(faults)}
         (Path(log_dir) / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
     return server
 
@@ -103,13 +120,48 @@ def addresses(server: SitlServer) -> dict:
     return out
 
 
+def fault_stats(server: SitlServer) -> dict:
+    """Per faulty link: datagrams lost / dropped in outages, each way; and the fault events."""
+    links = {link.name: dataclasses.asdict(link.transport.stats) for link in server.frontend.links
+             if isinstance(link.transport, FaultyLink)}
+    return {"links": links, "events": len(server.faults.events)} if server.faults is not None else {}
+
+
+FAULT_OPTIONS = {"loss_up": "--loss-up", "loss_down": "--loss-down", "latency_s": "--latency", "jitter_s": "--jitter",
+                 "links": "--fault-links", "outages": "--outage", "probe": "--probe-fault", "gps_loss": "--gps-loss"}
+
+
+def add_fault_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("faults (override the scenario's [faults]; see sitl/faults.py)")
+    g.add_argument("--loss-up", type=float, metavar="P", help="fraction of datagrams from the clients lost")
+    g.add_argument("--loss-down", type=float, metavar="P", help="fraction of the vehicle's frames lost")
+    g.add_argument("--latency", type=float, metavar="S", help="one-way delay of every datagram (wall s)")
+    g.add_argument("--jitter", type=float, metavar="S", help="plus uniform [0, S) per datagram (wall s)")
+    g.add_argument("--fault-links", metavar="NAMES", help="links the link faults act on: all (default), api, gcs")
+    g.add_argument("--outage", action="append", metavar="T+D", help="MAVLink silent from sim time T for D s "
+                   "(repeatable)")
+    g.add_argument("--probe-fault", action="append", metavar="KIND@T+D",
+                   help="silent|stuck|garbage|disconnect from sim time T for D s (repeatable)")
+    g.add_argument("--gps-loss", action="append", metavar="T+D", help="GPS lost from sim time T for D s (repeatable)")
+
+
+def faults_from_args(args: argparse.Namespace, base: Faults) -> Faults:
+    given = {name: getattr(args, name) for name in ("loss_up", "loss_down", "latency", "jitter", "fault_links",
+                                                     "outage", "probe_fault", "gps_loss")}
+    names = dict(zip(given, FAULT_OPTIONS, strict=True))
+    changes = {names[k]: ", ".join(v) if isinstance(v, list) else v for k, v in given.items() if v is not None}
+    return dataclasses.replace(base, **changes)
+
+
 def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.scenario_dir)
     try:
+        faults = faults_from_args(args, scenario.faults)
         server = build_sitl(scenario, seed=args.seed, speed=args.speed, mavlink=args.mavlink or [DEFAULT_API],
                             gcs=None if args.gcs == "none" else args.gcs,
                             sensor_out=None if args.sensor_out == "none" else args.sensor_out,
-                            log_dir=args.log, scenario_fence=not args.no_scenario_fence, bind=args.bind)
+                            log_dir=args.log, scenario_fence=not args.no_scenario_fence, bind=args.bind,
+                            faults=faults)
     except (ValueError, OSError) as exc:
         print(f"osl: error: sitl: {exc}", file=sys.stderr)
         return 2
@@ -127,7 +179,9 @@ def run(args: argparse.Namespace) -> int:
                                          "behind_turns": stats.behind_turns,
                                          "mavlink_frames": sum(link.received for link in server.frontend.links),
                                          "mavlink_bad_frames": sum(link.bad for link in server.frontend.links),
-                                         "mavlink_errors": server.frontend.errors}), flush=True)
+                                         "mavlink_errors": server.frontend.errors,
+                                         "probe_readings_sent": server.sensor.readings_sent if server.sensor else 0,
+                                         "faults": fault_stats(server)}), flush=True)
     return 0
 
 
@@ -204,4 +258,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, metavar="SIM_S", help="stop after this much sim time")
     p.add_argument("--no-scenario-fence", action="store_true",
                    help="do not preload the scenario's exclusion circle as a geofence")
+    add_fault_options(p)
     p.set_defaults(handler=run)

@@ -25,6 +25,7 @@ import tty
 from urllib.parse import urlparse
 
 from sitl.ezo import EzoEc
+from sitl.faults import FaultInjector, garbage_line
 from sitl.transports import TcpServer
 
 STALE_BYTES = 256
@@ -106,28 +107,63 @@ class SensorBoard:
     """The boat's sensor board: an EZO-EC protocol engine behind a byte transport.
 
     The event loop calls ``on_readable(fd, time_s)`` when one of ``fds()`` is readable and
-    ``poll(time_s)`` on every turn; both take the sim time."""
+    ``poll(time_s)`` on every turn; both take the sim time. With a ``FaultInjector``, its probe
+    faults act here: "silent" (the board says nothing and ignores commands), "garbage" (every
+    line it sends is replaced by random bytes of the same length), "disconnect" (TCP clients
+    are dropped and new ones closed at once; on a pty: silent); "stuck" freezes the value in
+    the reading function (``FaultInjector.stuck_reading``). ``readings_sent`` counts the
+    readings that went out as readings (what a client could have received)."""
 
-    def __init__(self, port: PtyPort | TcpPort, device: EzoEc) -> None:
+    def __init__(self, port: PtyPort | TcpPort, device: EzoEc, faults: FaultInjector | None = None) -> None:
         self.port = port
         self.device = device
+        self.faults = faults
+        self._garbage_rng = faults.generator("probe/garbage") if faults is not None else None
+        self.readings_sent = 0
+
+    def _mode(self) -> str | None:
+        return self.faults.probe_mode if self.faults is not None else None
 
     def fds(self) -> list[int]:
         return self.port.fds()
 
     def on_readable(self, fd: int, time_s: float) -> None:
         data = self.port.read(fd)
-        if data:
-            reply = self.device.feed(data, time_s)
-            if reply:
-                self.port.write(reply)
+        mode = self._mode()
+        if mode == "disconnect" and isinstance(self.port, TcpPort):
+            self.port.disconnect()  # also a client that connected just now
+            return
+        if data and mode not in ("silent", "disconnect"):
+            self._write(self.device.feed(data, time_s))
 
     def poll(self, time_s: float) -> None:
-        out = self.device.poll(time_s)
+        out = self.device.poll(time_s)  # the device keeps its schedule whatever happens to the line
+        mode = self._mode()
+        if mode == "disconnect" and isinstance(self.port, TcpPort) and self.port.clients:
+            self.port.disconnect()
+        if mode in ("silent", "disconnect"):
+            return
         if out:
-            self.port.write(out)
+            self._write(out)
         elif isinstance(self.port, TcpPort):
             self.port.flush()  # what a slow client could not take yet
 
+    def _write(self, data: bytes) -> None:
+        if not data:
+            return
+        if self._mode() == "garbage":
+            data = b"".join(garbage_line(self._garbage_rng, len(line) + 1) for line in data.split(b"\r")[:-1])
+        else:
+            self.readings_sent += sum(_is_reading(line) for line in data.split(b"\r"))
+        self.port.write(data)
+
     def close(self) -> None:
         self.port.close()
+
+
+def _is_reading(line: bytes) -> bool:
+    try:
+        float(line.split(b",")[0])
+    except ValueError:
+        return False
+    return True

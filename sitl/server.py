@@ -6,6 +6,7 @@ One thread does everything, in turns:
    ``speed`` x wall time), but no more than fit in ``TURN_BUDGET_S`` of computing (measured
    as it goes): a machine that cannot keep up runs slower than asked (the backlog is
    dropped) instead of starving the links;
+   then switch the scheduled faults (``sitl.faults``) that are due by the new sim time;
 2. hand the autopilot's events to the MAVLink front-end (MISSION_ITEM_REACHED, STATUSTEXT...);
 3. emit what the sensor board owes by the new sim time;
 4. the front-end's wall-clock work: telemetry streams, watchdogs, transfer retries;
@@ -26,6 +27,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from sitl.clock import SimClock
+from sitl.faults import FaultInjector
 from sitl.mavlink import Px4Frontend, TlogWriter
 from sitl.serial_ports import SensorBoard
 from sitl.world import World
@@ -49,8 +51,10 @@ class RunStats:
 
 class SitlServer:
     def __init__(self, world: World, frontend: Px4Frontend, clock: SimClock, sensor: SensorBoard | None = None,
-                 tlog: TlogWriter | None = None, wall: Callable[[], float] = time.monotonic) -> None:
+                 tlog: TlogWriter | None = None, wall: Callable[[], float] = time.monotonic,
+                 faults: FaultInjector | None = None) -> None:
         self.world = world
+        self.faults = faults
         self.frontend = frontend
         self.clock = clock
         self.sensor = sensor
@@ -80,9 +84,14 @@ class SitlServer:
                 self.stats.behind_turns += 1  # the clock dropped backlog: running slower than asked
             if duration_s is not None:
                 due = min(due, max(0, round((start_sim + duration_s - self.world.time_s) / self.world.tick_s)))
+            switch_s = self.faults.next_switch_s() if self.faults is not None else math.inf
+            if math.isfinite(switch_s):  # stop at the next fault switch, so it happens at its sim time
+                due = min(due, max(0, math.ceil((switch_s - self.world.time_s) / self.world.tick_s - 1e-6)))
             self.world.advance(due)
             if due >= 10:
                 tick_cost_s = 0.8 * tick_cost_s + 0.2 * (self.wall() - now) / due
+            if self.faults is not None:
+                self.faults.update(self.world.time_s)  # scheduled faults switch on the sim clock
             self._dispatch_events()
             if self.sensor is not None:
                 self.sensor.poll(self.world.time_s)

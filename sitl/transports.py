@@ -8,7 +8,9 @@ replaces the old) and ``tcpout://host:port`` (we connect, and reconnect when the
 away).
 
 Every transport is non-blocking: ``fds()`` for the event loop's ``select``, ``read(fd)``
-returning raw bytes (``b""`` when nothing is there), ``send(data)`` that never blocks. A TCP
+returning raw bytes (``b""`` when nothing is there), ``send(data)`` that never blocks,
+``maintain(wall_s)`` every loop turn, and ``due_inbound(wall_s)``: what arrived earlier and is
+due now (only a delaying transport, ``sitl.faulty_link.FaultyLink``, holds anything back). A TCP
 stream queues whole chunks (never a partial MAVLink frame or probe line) up to
 ``TcpStream.MAX_BACKLOG`` and drops, counted, what does not fit.
 """
@@ -105,6 +107,9 @@ class UdpLink:
         if self.url.scheme == "udpout" and self.peer is None and wall_s >= self._next_resolve_s:
             self._next_resolve_s = wall_s + self.RESOLVE_RETRY_S
             self._resolve()
+
+    def due_inbound(self, wall_s: float) -> list[bytes]:
+        return []
 
     def send(self, data: bytes) -> None:
         if self.peer is None:
@@ -289,6 +294,9 @@ class TcpLink:
         if self._client is None or not self._client.open:
             return b""
         return self._client.recv()
+
+    def due_inbound(self, wall_s: float) -> list[bytes]:
+        return []
 
     def send(self, data: bytes) -> None:
         """Queue whole frames (never a partial one) and write what the socket takes."""

@@ -30,11 +30,13 @@ RESULTS = {"accepted": ml.MAV_RESULT_ACCEPTED, "denied": ml.MAV_RESULT_DENIED,
 
 @dataclass(frozen=True)
 class Outcome:
-    """What a command handler decided: the MAV_RESULT, a reason for a refusal, a reply to send after the ack."""
+    """What a command handler decided: the MAV_RESULT, a reason for a refusal, a reply to send after
+    the ack, and what to do once the ack is out (``after``)."""
 
     result: int
     reason: str = ""
     reply: object | None = None
+    after: Callable[[], None] | None = None
 
 
 ACCEPTED = Outcome(ml.MAV_RESULT_ACCEPTED)
@@ -113,6 +115,8 @@ class Commands:
         self.fe.send(link, ml.MAVLink_command_ack_message(cmd.command, outcome.result, 0, 0, *cmd.source))
         if outcome.reply is not None:
             self.fe.send(link, outcome.reply)
+        if outcome.after is not None:
+            outcome.after()
         if outcome.reason and outcome.result != ml.MAV_RESULT_ACCEPTED:
             self.fe.statustext(outcome.reason, ml.MAV_SEVERITY_WARNING if outcome.result == ml.MAV_RESULT_DENIED
                                else ml.MAV_SEVERITY_ERROR)
@@ -122,6 +126,8 @@ class Commands:
     def _cmd_arm(self, link: Link, cmd: Command) -> Outcome:
         force = cmd.p(2) == FORCE_MAGIC
         if cmd.p(1) == 1:
+            if not force and (reason := self.fe.failures.blocks_navigation()):
+                return denied(f"Arming denied: {reason}")
             return outcome_of(self.fe.ap.arm(force=force))
         if cmd.p(1) == 0:
             return outcome_of(self.fe.ap.disarm())
@@ -130,6 +136,8 @@ class Commands:
     def set_mode(self, mode: Mode | None) -> Outcome:
         if mode is None:
             return denied("mode not available on this boat (Hold, Mission, Offboard)")
+        if mode is not Mode.HOLD and (reason := self.fe.failures.blocks_navigation()):
+            return denied(f"{mode.name.capitalize()} rejected: {reason}")
         if mode is Mode.OFFBOARD:
             if not self.fe.offboard.fresh():
                 return denied("Offboard rejected: no offboard setpoints")
@@ -176,6 +184,8 @@ class Commands:
         return self.fe.frame.from_e7(int(lat), int(lon))
 
     def _cmd_reposition(self, link: Link, cmd: Command) -> Outcome:
+        if reason := self.fe.failures.blocks_navigation():
+            return denied(f"Reposition rejected: {reason}")
         target = self._command_position(cmd)
         status = self.fe.ap.status()
         if target is None:
@@ -199,6 +209,8 @@ class Commands:
     # ----------------------------------------------------------------- mission
 
     def _cmd_mission_start(self, link: Link, cmd: Command) -> Outcome:
+        if reason := self.fe.failures.blocks_navigation():
+            return denied(f"Mission rejected: {reason}")
         first = cmd.p(1)
         if math.isfinite(first) and first > 0:
             ack = self.fe.missions.set_current(int_arg(first, "MISSION_START first item (param1)", 0, 65535))

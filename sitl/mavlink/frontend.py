@@ -30,6 +30,7 @@ from pymavlink.dialects.v20 import common as ml
 from sitl.autopilot import Autopilot
 from sitl.geo import LocalFrame
 from sitl.mavlink.commands import Commands
+from sitl.mavlink.failures import Failures
 from sitl.mavlink.ftp import FtpRefusal
 from sitl.mavlink.link import Link
 from sitl.mavlink.mission_transfer import MissionTransfer
@@ -79,7 +80,9 @@ class Px4Frontend:
         self.missions = MissionTransfer(self)
         self.offboard = Offboard(self)
         self.ftp = FtpRefusal(self)
+        self.failures = Failures(self)
         self.commands.table.update(self.telemetry.commands())
+        self.commands.table.update(self.failures.commands())
         self._handlers: dict[str, Callable] = {
             "HEARTBEAT": self._on_heartbeat, "PING": self._on_ping, "TIMESYNC": self._on_timesync,
             **self.commands.handlers(), **self.offboard.handlers(), **self.parameters.handlers(),
@@ -154,6 +157,8 @@ class Px4Frontend:
     # ----------------------------------------------------------------- sending
 
     def send(self, link: Link, msg) -> None:
+        if "mavlink_signal" in self.failures:
+            return  # an injected MAVLink signal failure: the vehicle says nothing
         try:
             frame = bytes(msg.pack(link.tx))
         except Exception as exc:
@@ -197,6 +202,8 @@ class Px4Frontend:
         now = self.wall()
         for link in self.links:
             link.transport.maintain(now)
+            for data in link.transport.due_inbound(now):
+                self._receive(link, data)
         status = self.ap.status()
         self.offboard.watchdog(now, status)
         self._datalink_watchdog(now, status)

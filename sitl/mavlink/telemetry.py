@@ -94,8 +94,12 @@ class Telemetry:
         }
 
     def _cmd_request_message(self, link: Link, cmd: Command) -> Outcome:
-        msg = self.build(int_arg(cmd.p(1), "message id (param1)", 0, 2**24 - 1))
-        return UNSUPPORTED if msg is None else Outcome(ml.MAV_RESULT_ACCEPTED, reply=msg)
+        msg_id = int_arg(cmd.p(1), "message id (param1)", 0, 2**24 - 1)
+        if msg_id not in STREAMS:
+            return UNSUPPORTED
+        msg = self.build(msg_id)
+        return Outcome(ml.MAV_RESULT_FAILED, "no such message now") if msg is None else Outcome(
+            ml.MAV_RESULT_ACCEPTED, reply=msg)
 
     def _cmd_set_message_interval(self, link: Link, cmd: Command) -> Outcome:
         msg_id, interval_us = int_arg(cmd.p(1), "message id (param1)", 0, 2**24 - 1), cmd.p(2)
@@ -152,7 +156,7 @@ def _sys_status(t: Telemetry, s: Snapshot):
     st = s.status
     ap = t.fe.ap
     armable = st.armed or ap.prearm_check() is None  # MAVSDK's is_armable
-    health = SENSORS if armable else SENSORS & ~ml.MAV_SYS_STATUS_PREARM_CHECK
+    health = (SENSORS if armable else SENSORS & ~ml.MAV_SYS_STATUS_PREARM_CHECK) & ~t.fe.failures.health_lost()
     present, enabled = SENSORS | ml.MAV_SYS_STATUS_GEOFENCE, SENSORS
     if ap.fence and t.fe.parameters.get("GF_ACTION", 0.0) > 0:
         enabled |= ml.MAV_SYS_STATUS_GEOFENCE
@@ -165,6 +169,9 @@ def _sys_status(t: Telemetry, s: Snapshot):
 
 def _gps_raw_int(t: Telemetry, s: Snapshot):
     st = s.status
+    if "gps" in t.fe.failures:  # a receiver with no fix: no position, accuracies unknown
+        return ml.MAVLink_gps_raw_int_message(int(st.time_s * 1e6), ml.GPS_FIX_TYPE_NO_FIX, 0, 0, 0, 65535, 65535,
+                                              65535, 65535, 0, 0, 0, 0, 0, 0, 0)
     speed = math.hypot(s.vn_mps, s.ve_mps)
     cog = compass_cdeg(math.atan2(s.ve_mps, s.vn_mps)) if speed > 0.05 else 65535
     return ml.MAVLink_gps_raw_int_message(
@@ -173,12 +180,16 @@ def _gps_raw_int(t: Telemetry, s: Snapshot):
 
 
 def _global_position_int(t: Telemetry, s: Snapshot):
+    if "gps" in t.fe.failures:
+        return None  # no global position estimate: PX4 publishes none
     return ml.MAVLink_global_position_int_message(
         s.boot_ms, s.lat_e7, s.lon_e7, s.alt_mm, s.alt_mm - int(round(t.fe.frame.alt_m * 1000)),
         _clamp_i16(s.vn_mps * 100), _clamp_i16(s.ve_mps * 100), 0, compass_cdeg(s.yaw_ned_rad))
 
 
 def _local_position_ned(t: Telemetry, s: Snapshot):
+    if "gps" in t.fe.failures:
+        return None
     st = s.status
     return ml.MAVLink_local_position_ned_message(s.boot_ms, st.y_m, st.x_m, 0.0, s.vn_mps, s.ve_mps, 0.0)
 

@@ -41,6 +41,9 @@ class MemoryTransport:
     def maintain(self, wall_s):
         pass
 
+    def due_inbound(self, wall_s):
+        return []
+
     def close(self):
         pass
 
