@@ -4,7 +4,7 @@ A failure (``gps``, ``mavlink_signal``, ``gyro``, ``accel``, ``mag``) is in forc
 source holds it: the command (source "command") or a scheduled fault (``sitl.faults``,
 source "schedule"). Their effects, as PX4's:
 
-- ``gps``: GPS_RAW_INT reports no fix (fix_type 0, no position, eph/epv unknown),
+- ``gps``: GPS_RAW_INT reports no GPS (fix_type 0, no position, eph/epv unknown),
   GLOBAL_POSITION_INT and LOCAL_POSITION_NED stop (PX4's estimator publishes no position it
   does not have), the SYS_STATUS GPS and pre-arm health bits clear; an armed boat fails safe
   to Hold and stays there after the GPS returns (PX4's failsafe waits for a new command); arming,

@@ -169,8 +169,8 @@ def _sys_status(t: Telemetry, s: Snapshot):
 
 def _gps_raw_int(t: Telemetry, s: Snapshot):
     st = s.status
-    if "gps" in t.fe.failures:  # a receiver with no fix: no position, accuracies unknown
-        return ml.MAVLink_gps_raw_int_message(int(st.time_s * 1e6), ml.GPS_FIX_TYPE_NO_FIX, 0, 0, 0, 65535, 65535,
+    if "gps" in t.fe.failures:  # GPS off: fix type 0, no position, accuracies unknown
+        return ml.MAVLink_gps_raw_int_message(int(st.time_s * 1e6), ml.GPS_FIX_TYPE_NO_GPS, 0, 0, 0, 65535, 65535,
                                               65535, 65535, 0, 0, 0, 0, 0, 0, 0)
     speed = math.hypot(s.vn_mps, s.ve_mps)
     cog = compass_cdeg(math.atan2(s.ve_mps, s.vn_mps)) if speed > 0.05 else 65535
