@@ -10,6 +10,7 @@ how long the test takes (see README, "highest faithful speed").
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import os
@@ -38,6 +39,7 @@ from scenarios.catalog import load_scenario
 from scenarios.sitl_app import SitlProcess
 from sitl.geo import LocalFrame
 from sitl.transports import free_port
+from tests.support.fuzz import mavlink_frames, sensor_inputs
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(240)]
 
@@ -319,41 +321,10 @@ def test_probe_readings_and_commands_over_the_pty(sitl):
         assert port.read_until(b"\r") == b"*OK\r"
 
 
-def fuzz_frames(n: int, rng: np.random.Generator) -> list[bytes]:
-    """Random bytes, truncated and bit-flipped valid frames, unknown messages and commands."""
-    tx = ml.MAVLink(None, srcSystem=251, srcComponent=190)
-    valid = [
-        ml.MAVLink_command_long_message(1, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0),
-        ml.MAVLink_param_request_read_message(1, 1, b"NAV_ACC_RAD", -1),
-        ml.MAVLink_mission_request_list_message(1, 1, 0),
-        ml.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3),
-        ml.MAVLink_set_position_target_local_ned_message(0, 1, 1, 1, 0x9F8, 1e30, -1e30, 0, 0, 0, 0, 0, 0, 0, 0, 0),
-        ml.MAVLink_mission_item_int_message(1, 1, 5, 0, 16, 0, 1, 0, 0, 0, 0, 2**31 - 1, -(2**31), 0, 0),
-    ]
-    frames = []
-    for i in range(n):
-        kind = i % 6
-        if kind == 0:
-            frames.append(rng.bytes(int(rng.integers(1, 300))))
-        elif kind == 5:  # an unknown command, valid frame: must be acked UNSUPPORTED
-            frames.append(bytes(ml.MAVLink_command_long_message(1, 1, int(rng.integers(30000, 40000)), 0,
-                                                                *rng.normal(size=7)).pack(tx)))
-        else:
-            frame = bytearray(valid[int(rng.integers(0, len(valid)))].pack(tx))
-            if kind == 1:
-                frame = frame[: int(rng.integers(1, len(frame)))]
-            elif kind == 2:
-                frame[int(rng.integers(1, len(frame)))] ^= 1 << int(rng.integers(0, 8))
-            elif kind == 3:  # an unknown message id with a fresh header
-                frame[7:10] = int(rng.integers(20000, 2**24)).to_bytes(3, "little")
-            frames.append(bytes(frame))
-    return frames
-
-
 def test_fuzz_10000_frames_and_it_keeps_answering(sitl, drone):
     """In batches of 100 on the ground-station link, each followed by a command that must be acked
     (UNSUPPORTED) within MAVSDK's 0.5 s: the batch was handled and the process still answers."""
-    frames = fuzz_frames(10_000, np.random.default_rng(8))
+    frames = mavlink_frames(10_000, np.random.default_rng(8))
     raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         for k in range(0, len(frames), 100):
@@ -387,6 +358,50 @@ def test_sigterm_shuts_down_cleanly_and_closes_the_logs(sitl):
     assert len(rows) > 100 and rows[-1]["mode"] == "HOLD"
     assert all(outside_fence(float(r["x_m"]), float(r["y_m"])) for r in rows)  # the hull never entered one
     assert max(float(r["x_m"]) for r in rows) >= UPSTREAM[0] - NAV_ACC_RAD
+
+
+def test_scheduled_faults_are_logged_and_bad_probe_input_never_stops_it(tmp_path):
+    """Outage, GPS loss and a silent probe from the command line: each start and stop is a row of
+    events.csv at its sim time, and GPS_RAW_INT shows the loss; meanwhile 2000 bad probe inputs
+    (binary, bad arguments, a 1 MB line) leave the probe answering."""
+    gcs = Gcs(free_port())
+    args = ["--speed", "10", "--mavlink", f"udpout://127.0.0.1:{free_port()}", "--gcs",
+            f"udpout://127.0.0.1:{gcs.sock.getsockname()[1]}", "--sensor-out", "tcp://127.0.0.1:0", "--log",
+            str(tmp_path), "--outage", "40+5", "--gps-loss", "3+4", "--probe-fault", "silent@2+2",
+            "--fault-links", "gcs"]
+    try:
+        with SitlProcess(args) as proc:
+            assert gcs.wait("GPS_RAW_INT", 5.0, lambda m: m.fix_type == 0) is not None  # lost from 3 s sim
+            host, port = proc.ready["sensor"].removeprefix("tcp://").split(":")
+            with socket.create_connection((host, int(port)), timeout=5.0) as probe:
+                for chunk in sensor_inputs(2000, np.random.default_rng(9)):
+                    probe.sendall(chunk)
+                probe.sendall(b"\r*\rC,0\r")
+                time.sleep(0.5)
+                probe.settimeout(0.2)
+                with contextlib.suppress(TimeoutError):
+                    while probe.recv(1 << 20):
+                        pass
+                probe.settimeout(5.0)
+                probe.sendall(b"i\r")
+                assert wait_for(lambda: b"?i,EC," in probe.recv(4096), 5.0, poll_s=0.0)
+            boot_ms = []  # of the ATTITUDE messages that reach the ground station, until 47 s of sim time
+            while not boot_ms or boot_ms[-1] < 47_000:
+                batch = [m.time_boot_ms for m in gcs.receive(0.5) if m.get_type() == "ATTITUDE"]
+                assert batch, "the gcs link went quiet for good"
+                boot_ms += batch
+            assert min(boot_ms) < 40_000 and not [t for t in boot_ms if 40_100 < t < 45_000]  # silent in the outage
+            assert proc.stop() == 0
+    finally:
+        gcs.sock.close()
+    assert proc.done["mavlink_errors"] == 0 and proc.done["faults"]["links"]["gcs"]["outage_down"] > 0
+    with (tmp_path / "events.csv").open() as f:
+        rows = [r for r in csv.DictReader(f) if r["kind"].startswith("fault_")]
+    got = [(r["kind"], float(r["time_s"]), r["text"].split(" (")[0]) for r in rows]
+    assert got == [("fault_start", 2.0, "probe fault silent starts"), ("fault_start", 3.0, "GPS loss starts"),
+                   ("fault_stop", 4.0, "probe fault silent ends"), ("fault_stop", 7.0, "GPS loss ends"),
+                   ("fault_start", 40.0, "MAVLink outage on gcs starts"),
+                   ("fault_stop", 45.0, "MAVLink outage on gcs ends")]
 
 
 def test_sigint_shuts_down_cleanly(tmp_path):
