@@ -29,6 +29,7 @@ from pymavlink.dialects.v20 import common as ml
 from scenarios.sitl_app import SitlProcess
 from sitl.transports import free_port
 from tests.support.fuzz import mavlink_frames, sensor_inputs
+from tests.support.gcs import Gcs
 
 TARGET_GROWTH_MB = 10.0
 
@@ -40,58 +41,12 @@ def rss_mb(pid: int) -> float:
     return float("nan")
 
 
-class Gcs:
-    def __init__(self) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.05)
-        self.port = self.sock.getsockname()[1]
-        self.tx = ml.MAVLink(None, srcSystem=250, srcComponent=190)
-        self.rx = ml.MAVLink(None, srcSystem=250, srcComponent=190)
-        self.rx.robust_parsing = True
-        self.peer = None
-        self.command_id = 0
-
-    def wait_peer(self, timeout_s: float) -> None:
-        deadline = time.monotonic() + timeout_s
-        while self.peer is None and time.monotonic() < deadline:
-            try:
-                _, self.peer = self.sock.recvfrom(65535)
-            except TimeoutError:
-                pass
-        if self.peer is None:
-            raise RuntimeError("no datagram from the SITL's gcs link")
-
-    def ack_s(self, timeout_s: float = 0.5, tries: int = 4) -> tuple[float | None, int]:
-        """Wall seconds from a REQUEST_MESSAGE to its COMMAND_ACK, sent again every ``timeout_s`` as
-        MAVSDK does (a datagram can be lost in a full socket buffer), and the tries it took; None
-        after ``tries`` (a hang: 2 s without an answer)."""
-        self.drain()
-        t0 = time.monotonic()
-        msg = bytes(ml.MAVLink_command_long_message(
-            1, 1, ml.MAV_CMD_REQUEST_MESSAGE, 0, ml.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0).pack(self.tx))
-        for attempt in range(1, tries + 1):
-            self.sock.sendto(msg, self.peer)
-            deadline = time.monotonic() + timeout_s
-            while time.monotonic() < deadline:
-                try:
-                    data, _ = self.sock.recvfrom(65535)
-                except TimeoutError:
-                    continue
-                for m in self.rx.parse_buffer(data) or []:
-                    if m.get_type() == "COMMAND_ACK" and m.command == ml.MAV_CMD_REQUEST_MESSAGE:
-                        return time.monotonic() - t0, attempt
-        return None, tries
-
-    def drain(self) -> None:
-        self.sock.setblocking(False)
-        try:
-            while True:
-                self.sock.recvfrom(65535)
-        except BlockingIOError:
-            pass
-        finally:
-            self.sock.settimeout(0.05)
+def ack_s(gcs: Gcs) -> tuple[float | None, int]:
+    """REQUEST_MESSAGE -> COMMAND_ACK on the wall clock, sent again every 0.5 s as MAVSDK does (a
+    datagram can be lost in a full socket buffer): seconds (None after 4 tries, 2 s: a hang), tries."""
+    latency, _, tries = gcs.command(ml.MAV_CMD_REQUEST_MESSAGE, ml.MAVLINK_MSG_ID_AUTOPILOT_VERSION, timeout_s=0.5,
+                                    tries=4)
+    return latency, tries
 
 
 def probe_answers(probe: socket.socket, timeout_s: float = 2.0) -> bool:
@@ -121,8 +76,9 @@ def main() -> None:
     pid = proc.proc.pid
     hangs = probe_hangs = retried = 0
     try:
-        gcs.wait_peer(10.0)
-        idle = [gcs.ack_s()[0] for _ in range(50)]
+        if gcs.wait("HEARTBEAT", 10.0) is None:
+            raise RuntimeError("no heartbeat from the SITL's gcs link")
+        idle = [ack_s(gcs)[0] for _ in range(50)]
         baseline_ms = statistics.median(x for x in idle if x is not None) * 1e3
         time.sleep(2.0)
         rss_before = rss_mb(pid)
@@ -133,7 +89,7 @@ def main() -> None:
         for k in range(0, len(frames), 100):
             for frame in frames[k:k + 100]:
                 raw.sendto(frame, gcs.peer)
-            latency, tries = gcs.ack_s()
+            latency, tries = ack_s(gcs)
             retried += tries > 1
             if latency is None:
                 hangs += 1

@@ -114,8 +114,8 @@ class AutopilotParams:
                                     "the wall clock and call failsafe)", "s", gt=0, max=60.0)
     )
     datalink_loss_timeout_s: float = field(
-        default=10.0, metadata=pspec("COM_DL_LOSS_T", "ground-link loss timeout (front-ends apply it on the "
-                                     "wall clock and call failsafe)", "s", min=5.0, max=300.0)
+        default=10.0, metadata=pspec("COM_DL_LOSS_T", "ground-link loss timeout (front-ends apply it in sim "
+                                     "time, at least 3 s of wall time, and call failsafe)", "s", min=5.0, max=300.0)
     )
 
     def __post_init__(self) -> None:

@@ -13,9 +13,10 @@ watchdog; the rest is one room per job:
 - ``mission_transfer`` / ``mission_items``: the mission protocol for missions, fences, rally points;
 - ``offboard``: position setpoints and their watchdog.
 
-Time: everything here runs on the wall clock (``wall()``: heartbeats, stream rates, command
-acks, mission transfer retries, the offboard and data-link watchdogs), because MAVSDK's
-timers do; the vehicle's own clock is the autopilot's sim time, shown in ``time_boot_ms``,
+Time: the link runs on the wall clock (``wall()``: heartbeats, stream rates, command acks,
+mission transfer retries, the offboard watchdog), because MAVSDK's timers do; the data-link
+watchdog counts ``COM_DL_LOSS_T`` in sim time with a wall-clock floor (``_datalink_watchdog``);
+the vehicle's own clock is the autopilot's sim time, shown in ``time_boot_ms``,
 ``SYSTEM_TIME`` (``boot_unix_s`` + sim time) and ``TIMESYNC``.
 """
 
@@ -46,6 +47,7 @@ log = logging.getLogger("sitl.mavlink")
 
 MAX_READS = 64  # datagrams handled per readable socket per loop turn
 STATUSTEXT_LEN = 50
+DATALINK_WALL_FLOOR_S = 3.0
 UNADDRESSED = frozenset({"HEARTBEAT", "PING", "TIMESYNC"})  # messages without a target
 
 
@@ -89,6 +91,7 @@ class Px4Frontend:
             **self.missions.handlers(), **self.ftp.handlers(),
         }
         self._gcs_heartbeat_wall: float | None = None
+        self._gcs_heartbeat_sim = 0.0
         self._link_lost = False
         self._statustext_id = 0
         self._warned: set[str] = set()
@@ -217,9 +220,18 @@ class Px4Frontend:
         return min(due, default=self.wall() + 1.0)
 
     def _datalink_watchdog(self, now: float, status: Status) -> None:
-        """No ground-station heartbeat for ``COM_DL_LOSS_T``: hold (``NAV_DLL_ACT`` != 0) or warn."""
-        hb = self._gcs_heartbeat_wall
-        lost = hb is not None and now - hb > self.parameters.get("COM_DL_LOSS_T")
+        """No ground-station heartbeat for ``COM_DL_LOSS_T``: hold (``NAV_DLL_ACT`` != 0) or warn.
+
+        The timeout is the vehicle's (sim time), so an outage of sim time T trips it at the same
+        point of a mission at any speed; but heartbeats come at 1 Hz of wall time, so silence
+        shorter than ``DATALINK_WALL_FLOOR_S`` of wall time (three missed heartbeats, MAVSDK's own
+        heartbeat timeout) is never a loss, however fast the SITL runs."""
+        if self._gcs_heartbeat_wall is None:
+            lost = False
+        else:
+            silent_sim_s = status.time_s - self._gcs_heartbeat_sim
+            silent_wall_s = now - self._gcs_heartbeat_wall
+            lost = silent_sim_s > self.parameters.get("COM_DL_LOSS_T") and silent_wall_s > DATALINK_WALL_FLOOR_S
         if lost and not self._link_lost:
             self._link_lost = True
             if status.armed and self.parameters.get("NAV_DLL_ACT") != 0:
@@ -251,6 +263,7 @@ class Px4Frontend:
 
     def _on_heartbeat(self, link: Link, msg, source) -> None:
         self._gcs_heartbeat_wall = self.wall()  # any other system's heartbeat: the ground link is up
+        self._gcs_heartbeat_sim = self.ap.status().time_s
 
     def _on_ping(self, link: Link, msg, source) -> None:
         if msg.target_system == 0 and msg.target_component == 0:

@@ -40,6 +40,7 @@ from scenarios.sitl_app import SitlProcess
 from sitl.geo import LocalFrame
 from sitl.transports import free_port
 from tests.support.fuzz import mavlink_frames, sensor_inputs
+from tests.support.gcs import Gcs
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(240)]
 
@@ -60,68 +61,6 @@ def wait_for(predicate, timeout_s: float, poll_s: float = 0.05):
             return value
         time.sleep(poll_s)
     return predicate()
-
-
-class Gcs:
-    """A bare pymavlink ground station on the SITL's second endpoint."""
-
-    def __init__(self, port: int):
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", port))
-        self.sock.settimeout(0.05)
-        self.mav = ml.MAVLink(None, srcSystem=250, srcComponent=190)
-        self.parser = ml.MAVLink(None, srcSystem=250, srcComponent=190)
-        self.parser.robust_parsing = True
-        self.peer: tuple[str, int] | None = None
-
-    def receive(self, timeout_s: float) -> list:
-        out, deadline = [], time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            try:
-                data, self.peer = self.sock.recvfrom(65535)
-            except TimeoutError:
-                continue
-            out += [m for m in (self.parser.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
-        return out
-
-    def wait(self, mtype: str, timeout_s: float, where=lambda m: True):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            try:
-                data, self.peer = self.sock.recvfrom(65535)
-            except TimeoutError:
-                continue
-            for m in self.parser.parse_buffer(data) or []:
-                if m.get_type() == mtype and where(m):
-                    return m
-        return None
-
-    def send(self, msg) -> None:
-        self.send_raw(bytes(msg.pack(self.mav)))
-
-    def send_raw(self, data: bytes) -> None:
-        assert self.peer is not None, "no datagram from the SITL yet"
-        self.sock.sendto(data, self.peer)
-
-    def drain(self) -> None:
-        """Drop what is waiting (answers to earlier traffic)."""
-        self.sock.setblocking(False)
-        try:
-            while True:
-                self.sock.recvfrom(65535)
-        except BlockingIOError:
-            pass
-        finally:
-            self.sock.settimeout(0.05)
-
-    def command_latency_s(self, command: int, *params: float) -> tuple[float, int]:
-        p = list(params) + [0.0] * (7 - len(params))
-        self.drain()
-        t0 = time.monotonic()
-        self.send(ml.MAVLink_command_long_message(1, 1, command, 0, *p))
-        ack = self.wait("COMMAND_ACK", 2.0, lambda m: m.command == command)
-        assert ack is not None, f"no COMMAND_ACK for {command}"
-        return time.monotonic() - t0, ack.result
 
 
 @pytest.fixture(scope="module")

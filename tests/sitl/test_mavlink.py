@@ -382,6 +382,26 @@ def test_lost_ground_link_triggers_the_failsafe(bench):
     assert any("regained" in t for t in bench.texts())
 
 
+def test_ground_link_loss_counts_sim_time_with_a_wall_floor(bench):
+    """At 10x, 10 s of sim silence is 1 s of wall time: not a loss until 3 s of wall (30 s sim) pass;
+    and 20 s of wall at a standstill (sim paused) is not one either."""
+    bench.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    bench.send(ml.MAVLink_heartbeat_message(ml.MAV_TYPE_GCS, ml.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
+    for _ in range(20):  # 10x: 1 s wall, 10 s sim per round
+        bench.ap.step(10.0)
+        bench.wall_s += 1.0
+        bench.fe.service()
+        bench.fe.on_events(bench.ap.pop_events())
+        lost = any("data link lost" in t for t in bench.texts(bench.drain()))
+        if lost:
+            break
+    assert lost and 2.9 < bench.wall_s - 100.0 < 4.1
+    bench.send(ml.MAVLink_heartbeat_message(ml.MAV_TYPE_GCS, ml.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
+    bench.wall_s += 20.0
+    bench.fe.service()
+    assert not any("lost" in t for t in bench.texts(bench.drain()))
+
+
 def test_set_mode_message_from_a_ground_station(bench):
     bench.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     upload(bench, [waypoint(0, 6, 0)])
