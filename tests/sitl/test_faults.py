@@ -338,3 +338,37 @@ def test_inject_mavlink_signal_failure_acks_then_goes_quiet_until_ok(bench):
     bench.send(ml.MAVLink_command_long_message(1, 1, ml.MAV_CMD_INJECT_FAILURE, 0,
                                                ml.FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL, 0, 0, 0, 0, 0, 0))
     assert any(m.get_type() == "HEARTBEAT" for m in bench.run(1.5))
+
+
+# --------------------------------------------------------------------------- where the settings come from
+
+
+def test_a_scenario_faults_table_and_the_command_line_override(tmp_path):
+    import argparse
+
+    from scenarios.catalog import BUILTIN_DIR, ScenarioError, parse_scenario
+    from scenarios.sitl_app import add_fault_options, faults_from_args
+
+    text = (BUILTIN_DIR / "mondego.toml").read_text()
+    assert parse_scenario(text).faults == Faults()  # the default: none
+    scenario = parse_scenario(text + '\n[faults]\nloss_up = 0.2\noutages = "100+5, 300+30"\nprobe = "silent@50+15"\n')
+    assert scenario.faults == Faults(loss_up=0.2, outages="100+5, 300+30", probe="silent@50+15")
+    with pytest.raises(ScenarioError, match="faults.loss_upp: unknown key"):
+        parse_scenario(text + "\n[faults]\nloss_upp = 0.2\n")
+    with pytest.raises(ScenarioError, match=re.escape("faults: faults.outages: '100': expected T+D")):
+        parse_scenario(text + '\n[faults]\noutages = "100"\n')
+    parser = argparse.ArgumentParser()
+    add_fault_options(parser)
+    args = parser.parse_args(["--loss-down", "0.1", "--outage", "10+2", "--outage", "20+3", "--gps-loss", "5+1"])
+    merged = faults_from_args(args, scenario.faults)
+    assert merged == Faults(loss_up=0.2, loss_down=0.1, outages="10+2, 20+3", probe="silent@50+15", gps_loss="5+1")
+
+
+def test_the_faults_seed_child_leaves_the_other_streams_alone():
+    from scenarios.seeding import CHILDREN, EpisodeSeed
+
+    gens = EpisodeSeed(7, 1, 2).generators()
+    assert CHILDREN[-1] == "faults"
+    for i, name in enumerate(CHILDREN[:-1]):  # the stream of child i depends on its index only
+        seq = np.random.SeedSequence(EpisodeSeed(7, 1, 2).sequence.entropy, spawn_key=(1, 2, i))
+        assert gens[name].random() == np.random.Generator(np.random.PCG64(seq)).random()
