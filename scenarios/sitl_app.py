@@ -84,7 +84,8 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
 
     try:
         for i, url in enumerate(mavlink or []):
-            frontend.add_link(f"api{i}" if i else "api", link(f"api{i}" if i else "api", url), onboard=True)
+            name = f"api{i}" if i else "api"
+            frontend.add_link(name, link(name, url), onboard=True)
         if gcs:
             frontend.add_link("gcs", link("gcs", gcs))
         sensor = None
@@ -127,8 +128,9 @@ def fault_stats(server: SitlServer) -> dict:
     return {"links": links, "events": len(server.faults.events)} if server.faults is not None else {}
 
 
-FAULT_OPTIONS = {"loss_up": "--loss-up", "loss_down": "--loss-down", "latency_s": "--latency", "jitter_s": "--jitter",
-                 "links": "--fault-links", "outages": "--outage", "probe": "--probe-fault", "gps_loss": "--gps-loss"}
+FAULT_OPTIONS = {"loss_up": "loss_up", "loss_down": "loss_down", "latency": "latency_s", "jitter": "jitter_s",
+                 "fault_links": "links", "outage": "outages", "probe_fault": "probe", "gps_loss": "gps_loss"}
+"""The fault options' argparse names -> the ``sitl.faults.Faults`` fields they set."""
 
 
 def add_fault_options(p: argparse.ArgumentParser) -> None:
@@ -146,11 +148,9 @@ def add_fault_options(p: argparse.ArgumentParser) -> None:
 
 
 def faults_from_args(args: argparse.Namespace, base: Faults) -> Faults:
-    given = {name: getattr(args, name) for name in ("loss_up", "loss_down", "latency", "jitter", "fault_links",
-                                                     "outage", "probe_fault", "gps_loss")}
-    names = dict(zip(given, FAULT_OPTIONS, strict=True))
-    changes = {names[k]: ", ".join(v) if isinstance(v, list) else v for k, v in given.items() if v is not None}
-    return dataclasses.replace(base, **changes)
+    """``base`` (the scenario's) with the fault options given on the command line; repeated ones joined."""
+    given = {field: getattr(args, dest) for dest, field in FAULT_OPTIONS.items() if getattr(args, dest) is not None}
+    return dataclasses.replace(base, **{k: ", ".join(v) if isinstance(v, list) else v for k, v in given.items()})
 
 
 def run(args: argparse.Namespace) -> int:

@@ -108,9 +108,7 @@ class Faults:
         if bad or not self.link_names:
             raise ValueError(f"faults.links: expected all or a comma list of {', '.join(LINK_NAMES)}, "
                              f"got {self.links!r}")
-        self.outage_windows  # noqa: B018 - parse now, so a bad string is refused at load
-        self.probe_windows  # noqa: B018
-        self.gps_windows  # noqa: B018
+        _ = self.outage_windows, self.probe_windows, self.gps_windows  # parsed now: a bad one is refused at load
 
     @property
     def link_names(self) -> tuple[str, ...]:

@@ -11,7 +11,9 @@ watchdog; the rest is one room per job:
 - ``commands``: one COMMAND_ACK for every COMMAND_LONG/COMMAND_INT, the flight commands;
 - ``parameters``: the parameter server, PX4-style;
 - ``mission_transfer`` / ``mission_items``: the mission protocol for missions, fences, rally points;
-- ``offboard``: position setpoints and their watchdog.
+- ``offboard``: position setpoints and their watchdog;
+- ``failures``: failures in force (GPS, MAVLink signal, sensors) and ``MAV_CMD_INJECT_FAILURE``;
+- ``ftp``: MAVLink FTP, answered with a NAK.
 
 Time: the link runs on the wall clock (``wall()``: heartbeats, stream rates, command acks,
 mission transfer retries, the offboard watchdog), because MAVSDK's timers do; the data-link

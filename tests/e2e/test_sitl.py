@@ -27,6 +27,7 @@ import serial
 from mavsdk import ComponentType, Configuration, Mavsdk, log_subscribe
 from mavsdk.autopilot import Autopilot as MavsdkAutopilot
 from mavsdk.plugins.action import Action
+from mavsdk.plugins.failure import Failure, FailureError, FailureType, FailureUnit
 from mavsdk.plugins.geofence import Circle, FenceType, Geofence, GeofenceData, Point
 from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
 from mavsdk.plugins.mission_raw import MissionRaw
@@ -225,6 +226,20 @@ def test_hold_keeps_station(drone):
 def test_disarm(drone):
     drone.action.disarm()
     assert wait_for(lambda: not drone.tel.armed(), 2.0)
+
+
+def test_mavsdk_failure_plugin_gps_off_and_ok_gated_by_sys_failure_en(drone):
+    failure = Failure(drone.system)
+    with pytest.raises(FailureError):  # SYS_FAILURE_EN 0: denied, as PX4
+        failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+    drone.param.set_param_int("SYS_FAILURE_EN", 1)
+    failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+    assert wait_for(lambda: not drone.tel.health().is_global_position_ok, 5.0)
+    with pytest.raises(FailureError):  # not something this boat can do
+        failure.inject(FailureUnit.SYSTEM_MOTOR, FailureType.OFF, 0)
+    failure.inject(FailureUnit.SENSOR_GPS, FailureType.OK, 0)
+    assert wait_for(drone.tel.health_all_ok, 5.0)
+    drone.param.set_param_int("SYS_FAILURE_EN", 0)
 
 
 # --------------------------------------------------------------------------- the other endpoints
