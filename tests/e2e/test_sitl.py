@@ -229,11 +229,21 @@ def test_disarm(drone):
 
 
 def test_mavsdk_failure_plugin_gps_off_and_ok_gated_by_sys_failure_en(drone):
-    failure = Failure(drone.system)
-    with pytest.raises(FailureError):  # SYS_FAILURE_EN 0: denied, as PX4
-        failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+    """MAVSDK's Failure plugin reads SYS_FAILURE_EN when it starts: before the answer it sends the
+    command (the SITL denies it: DENIED), after it refuses by itself (DISABLED) while it is 0."""
+    with pytest.raises(FailureError, match="DENIED|DISABLED"):
+        Failure(drone.system).inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
     drone.param.set_param_int("SYS_FAILURE_EN", 1)
-    failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+    failure = Failure(drone.system)
+
+    def injected() -> bool:
+        try:
+            failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+        except FailureError:  # its read of SYS_FAILURE_EN has not come back yet
+            return False
+        return True
+
+    assert wait_for(injected, 3.0, poll_s=0.2)
     assert wait_for(lambda: not drone.tel.health().is_global_position_ok, 5.0)
     with pytest.raises(FailureError):  # not something this boat can do
         failure.inject(FailureUnit.SYSTEM_MOTOR, FailureType.OFF, 0)
@@ -277,15 +287,16 @@ def test_probe_readings_and_commands_over_the_pty(sitl):
 
 def test_fuzz_10000_frames_and_it_keeps_answering(sitl, drone):
     """In batches of 100 on the ground-station link, each followed by a command that must be acked
-    (UNSUPPORTED) within MAVSDK's 0.5 s: the batch was handled and the process still answers."""
+    (UNSUPPORTED) as MAVSDK needs it (0.5 s, 3 sends): the batch was handled and the process still answers."""
     frames = mavlink_frames(10_000, np.random.default_rng(8))
     raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         for k in range(0, len(frames), 100):
             for frame in frames[k:k + 100]:
                 raw.sendto(frame, sitl.gcs.peer)
-            latency, result = sitl.gcs.command_latency_s(29000 + k // 100)
-            assert result == ml.MAV_RESULT_UNSUPPORTED and latency < 0.5, (k, latency)
+            # acked as MAVSDK needs it: within 0.5 s of a send, 3 sends (a datagram can be lost in a full buffer)
+            latency, result, tries = sitl.gcs.command(29000 + k // 100, timeout_s=0.5, tries=3)
+            assert result == ml.MAV_RESULT_UNSUPPORTED, (k, latency, tries)
         for frame in frames[:500]:  # the API link too (its answers go to MAVSDK)
             raw.sendto(frame, tuple(sitl.ready["mavlink"]["api"]["local"]))
             time.sleep(0.0005)
