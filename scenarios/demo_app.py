@@ -69,16 +69,25 @@ def _demo_one(args: argparse.Namespace, seed: int, out: Path) -> int:
     scenario = catalog.load_scenario(args.scenario, args.scenario_dir)
     folders = os.pathsep.join([*args.scenario_dir, os.environ.get(catalog.SCENARIO_PATH_ENV, "")]).strip(os.pathsep)
     with SitlProcess(sitl_args, env={"PYTHONUNBUFFERED": "1", catalog.SCENARIO_PATH_ENV: folders}) as sitl:
-        margs = argparse.Namespace(connect=f"udpin://127.0.0.1:{port}",
-                                   sensor=sitl.ready["sensor"].replace("tcp://", "socket://"), strategy=args.strategy,
-                                   field_path=catalog.scenario_path(args.scenario, args.scenario_dir), exclusion=None,
-                                   log=str(out / "mission"), seed=seed, timeout=30.0, margin=1.0,
-                                   truth=(scenario.source.x_m, scenario.source.y_m), progress_s=10.0)
+        margs = mission_arguments(["--connect", f"udpin://127.0.0.1:{port}",
+                                   "--sensor", sitl.ready["sensor"].replace("tcp://", "socket://"),
+                                   "--strategy", args.strategy, "--seed", str(seed), "--log", str(out / "mission"),
+                                   "--truth", f"{scenario.source.x_m},{scenario.source.y_m}"])
+        margs.field_path = catalog.scenario_path(args.scenario, args.scenario_dir)
         code = mission.main(margs)
         sitl.stop(signal.SIGINT, timeout_s=20.0)
     if sitl.done is not None:
         console.print("osl sitl done " + json.dumps(sitl.done))
     return code
+
+
+def mission_arguments(argv: list[str]) -> argparse.Namespace:
+    """``osl mission`` arguments parsed by its own parser (its defaults for everything not given)."""
+    from autonomy.app import mission
+
+    parser = argparse.ArgumentParser(prog="osl")
+    mission.add_parser(parser.add_subparsers(dest="command"))
+    return parser.parse_args(["mission", *argv])
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
