@@ -90,23 +90,52 @@ def step(state: PlumeState, dt_s: float, rng: np.random.Generator) -> PlumeState
     (x, y) and one more for depth when ``sigma_z > 0``, per new filament a uniform (its
     release instant) and the same normals, then the flow's draws (:func:`flow.step_flow`).
     """
-    p, s, f, d = state.params, state.source, state.flow, state.domain
-    flow_inputs = flow_mod.flow_step_inputs(f, dt_s)  # checks dt_s
-    x, y, z, r2, n_new, n_out, u, v, noise = _step_kernel(
-        state.x_m, state.y_m, state.depth_m, state.r2_m2, *f.geometry, f.params.bank_slowdown_fraction,
-        d.x_max_m, d.y_max_m, d.depth_m, s.x_m, s.y_m, s.depth_m,
-        p.initial_radius_sq_m2, p.filament_rate_hz * dt_s, float(dt_s), p.centre_spread_m_per_sqrt_s,
-        p.vertical_spread_m_per_sqrt_s, p.sinking_speed_mps, p.growth_m2ps, flow_inputs, rng,
-    )
-    if x.size > p.max_filaments:
+    f = state.flow
+    filament_constants, flow_constants = _constants(state, dt_s)
+    mean_u, mean_v = flow_mod.mean_velocity(f.params, f.time_s + dt_s, f.swing_phase_rad)
+    filaments, n_live, n_new, uv, noise = _step_kernel(
+        state.x_m, state.y_m, state.depth_m, state.r2_m2, f.u_mps, f.v_mps, f.noise, mean_u, mean_v,
+        filament_constants, flow_constants, rng)
+    p = state.params
+    if n_live > p.max_filaments:
         raise RuntimeError(
-            f"{x.size} live filaments exceed plume.max_filaments = {p.max_filaments}; raise it "
+            f"{n_live} live filaments exceed plume.max_filaments = {p.max_filaments}; raise it "
             "(or lower plume.filament_rate_hz)")
+    flow_mod.freeze(filaments)
+    x, y, z, r2 = filaments[:, :n_live]
     m = state.filament_mass_g
+    n_out = state.x_m.size + n_new - n_live
     return PlumeState(
-        state.time_s + dt_s, flow_mod.flow_state_after(f, dt_s, u, v, noise), *map(flow_mod.freeze, (x, y, z, r2)),
-        state.released_g + n_new * m, state.removed_g + n_out * m, m, s, p,
+        state.time_s + dt_s, flow_mod.flow_state_after(f, dt_s, uv[0], uv[1], noise),
+        x, y, z, r2, state.released_g + n_new * m, state.removed_g + n_out * m, m, state.source, p,
     )
+
+
+_CONSTANTS: dict[tuple, tuple] = {}
+
+
+def _constants(state: PlumeState, dt_s: float) -> tuple[tuple, tuple]:
+    """The kernel's constants for a step of ``dt_s`` (the same every step of a configuration, so cached).
+
+    Keyed by the identity of the configuration objects, which the cache holds so that their ids
+    stay theirs; a state built on other (even equal) objects gets its own entry.
+    """
+    p, s, f = state.params, state.source, state.flow
+    key = (id(p), id(s), id(f.params), id(f.domain), dt_s)
+    hit = _CONSTANTS.get(key)
+    if hit is not None and hit[0] is p and hit[1] is s and hit[2] is f.params and hit[3] is f.domain:
+        return hit[4]
+    flow_inputs = flow_mod.flow_step_inputs(f, dt_s)  # checks dt_s
+    d = f.domain
+    filament_constants = (
+        *f.geometry, f.params.bank_slowdown_fraction, d.x_max_m, d.y_max_m, d.depth_m, s.x_m, s.y_m, s.depth_m,
+        p.initial_radius_sq_m2, p.filament_rate_hz * dt_s, float(dt_s), p.centre_spread_m_per_sqrt_s,
+        p.vertical_spread_m_per_sqrt_s, p.sinking_speed_mps, p.growth_m2ps)
+    flow_constants = flow_inputs[3:5] + flow_inputs[7:]  # phi, chol, then dt, the diffusivities, dx, dy
+    if len(_CONSTANTS) >= 64:
+        _CONSTANTS.clear()
+    _CONSTANTS[key] = (p, s, f.params, d, (filament_constants, flow_constants))
+    return filament_constants, flow_constants
 
 
 def advance(state: PlumeState, duration_s: float, rng: np.random.Generator) -> PlumeState:
@@ -172,14 +201,19 @@ def _reflect(z, depth):
 
 
 @njit(cache=True)
-def _step_kernel(x, y, z, r2, x0, y0, dx, dy, y_mid, half_width, bank_fraction, x1, y1, depth,
-                 src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink, gamma, flow_inputs, rng):
-    """One plume step in one call: the filaments in the flow at the start of the step, then the flow."""
-    ox, oy, oz, orr, n_new, n_out = _move_filaments(
-        x, y, z, r2, flow_inputs[0], flow_inputs[1], x0, y0, dx, dy, y_mid, half_width, bank_fraction,
-        x1, y1, depth, src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink, gamma, rng)
-    u, v, noise = flow_step_kernel(*flow_inputs, rng)
-    return ox, oy, oz, orr, n_new, n_out, u, v, noise
+def _step_kernel(x, y, z, r2, u, v, noise, mean_u, mean_v, filament_constants, flow_constants, rng):
+    """One plume step in one call: the filaments in the flow at the start of the step, then the flow.
+
+    Returns the filaments as one (4, n) array (x, y, depth, R^2; the first ``n_live`` columns
+    are live), the number released, u and v as one (2, nx, ny) array, and the noise state.
+    """
+    filaments, n_live, n_new = _move_filaments(x, y, z, r2, u, v, *filament_constants, rng)
+    phi, chol, dt, dif_x, dif_y, dx, dy = flow_constants
+    u1, v1, noise1 = flow_step_kernel(u, v, noise, phi, chol, mean_u, mean_v, dt, dif_x, dif_y, dx, dy, rng)
+    uv = np.empty((2,) + u1.shape)
+    uv[0] = u1
+    uv[1] = v1
+    return filaments, n_live, n_new, uv, noise1
 
 
 @njit(cache=True)
@@ -187,10 +221,8 @@ def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, y_mid, half_width, bank
                     src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink, gamma, rng):
     n_new = rng.poisson(mean_new)
     n = x.size
-    ox = np.empty(n + n_new)
-    oy = np.empty(n + n_new)
-    oz = np.empty(n + n_new)
-    orr = np.empty(n + n_new)
+    out = np.empty((4, n + n_new))
+    ox, oy, oz, orr = out[0], out[1], out[2], out[3]
     walk = sigma_c * math.sqrt(dt)
     walk_z = sigma_z * math.sqrt(dt)
     k = 0
@@ -222,7 +254,7 @@ def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, y_mid, half_width, bank
             oz[k] = _reflect(zi, depth)
             orr[k] = r0_sq + gamma * age
             k += 1
-    return ox[:k], oy[:k], oz[:k], orr[:k], n_new, n + n_new - k
+    return out, k, n_new
 
 
 @njit(cache=True)
