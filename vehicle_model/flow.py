@@ -147,7 +147,8 @@ def init_flow(domain: Domain, flow: FlowParams, rng: np.random.Generator) -> Flo
 
 def step_flow(state: FlowState, dt_s: float, rng: np.random.Generator) -> FlowState:
     """Advance the field by ``dt_s``: noise first (16 normals), then the boundary, then the interior."""
-    u, v, noise = flow_step_kernel(*flow_step_inputs(state, dt_s), rng)
+    inputs = flow_step_inputs(state, dt_s)
+    u, v, noise = flow_step_kernel(*inputs, rng.standard_normal(2 * N_CHANNELS))
     return flow_state_after(state, dt_s, u, v, noise)
 
 
@@ -271,11 +272,12 @@ def _interior_substeps(u, v, dt, dif_x, dif_y, dx, dy):
 
 
 @njit(cache=True)
-def flow_step_kernel(u0, v0, noise0, phi, chol, mean_u, mean_v, dt, dif_x, dif_y, dx, dy, rng):
+def flow_step_kernel(u0, v0, noise0, phi, chol, mean_u, mean_v, dt, dif_x, dif_y, dx, dy, normals):
+    """One flow step; ``normals`` holds the 16 standard normals of the noise, two per channel in order."""
     noise = np.empty_like(noise0)
     for c in range(noise0.shape[0]):
-        n1 = rng.standard_normal()
-        n2 = rng.standard_normal()
+        n1 = normals[2 * c]
+        n2 = normals[2 * c + 1]
         a = noise0[c, 0]
         b = noise0[c, 1]
         noise[c, 0] = phi[0, 0] * a + phi[0, 1] * b + chol[0, 0] * n1

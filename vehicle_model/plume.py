@@ -20,15 +20,18 @@ below ``exp(-LN_CUT)`` of the peak; horizontally a filament counts within
 ``sqrt(2 LN_CUT) R`` of its centre.
 
 The state is a frozen dataclass of read-only structure-of-arrays; :func:`step` returns a
-new state and never modifies its input. Kernels are numba ``njit``; they draw from the
-numpy ``Generator`` passed in, in a fixed documented order, so a seed gives the same
-plume bit for bit.
+new state and never modifies its input. Kernels are numba ``njit``. A step's random numbers
+come from the numpy ``Generator`` passed in, in a fixed documented order, so a seed gives the
+same plume bit for bit; numpy draws them in bulk just before the kernel (numba would draw
+the same numbers, but has no fast path for a ``Generator`` argument: handing one over cost
+a tenth of a step).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -90,13 +93,13 @@ def step(state: PlumeState, dt_s: float, rng: np.random.Generator) -> PlumeState
     (x, y) and one more for depth when ``sigma_z > 0``, per new filament a uniform (its
     release instant) and the same normals, then the flow's draws (:func:`flow.step_flow`).
     """
-    f = state.flow
-    filament_constants, flow_constants = _constants(state, dt_s)
+    f, p = state.flow, state.params
+    c = _constants(state, dt_s)
     mean_u, mean_v = flow_mod.mean_velocity(f.params, f.time_s + dt_s, f.swing_phase_rad)
-    filaments, n_live, n_new, uv, noise = _step_kernel(
+    n_new, walk, ages, new_walk, flow_normals = _draws(rng, c.mean_new, state.x_m.size, c.normals_per_filament)
+    filaments, n_live, uv, noise = _step_kernel(
         state.x_m, state.y_m, state.depth_m, state.r2_m2, f.u_mps, f.v_mps, f.noise, mean_u, mean_v,
-        filament_constants, flow_constants, rng)
-    p = state.params
+        c.filaments, c.flow, walk, ages, new_walk, flow_normals)
     if n_live > p.max_filaments:
         raise RuntimeError(
             f"{n_live} live filaments exceed plume.max_filaments = {p.max_filaments}; raise it "
@@ -111,14 +114,50 @@ def step(state: PlumeState, dt_s: float, rng: np.random.Generator) -> PlumeState
     )
 
 
+def _draws(rng: np.random.Generator, mean_new: float, n_live: int, per_filament: int):
+    """The step's random numbers in the order of :func:`step`'s docstring, drawn by numpy.
+
+    numpy's bulk ``standard_normal(n)`` gives the same numbers as ``n`` single draws, and numba's
+    ``Generator`` methods reproduce numpy's, so this is the stream a kernel drawing one number
+    at a time would see; drawing here spares numba's slow ``Generator`` argument (see
+    :func:`flow.flow_step_inputs`). Returns (new filaments, live walk, release ages (fractions
+    of the step), new walk, the flow's normals).
+    """
+    n_new = int(rng.poisson(mean_new))
+    flow_normals = 2 * flow_mod.N_CHANNELS
+    if n_new == 0:
+        both = rng.standard_normal(per_filament * n_live + flow_normals)
+        return 0, both[:-flow_normals], _NO_DRAWS, _NO_DRAWS, both[-flow_normals:]
+    walk = rng.standard_normal(per_filament * n_live)
+    ages = np.empty(n_new)
+    new_walk = np.empty(per_filament * n_new)
+    for j in range(n_new - 1):
+        ages[j] = rng.random()
+        new_walk[per_filament * j:per_filament * (j + 1)] = rng.standard_normal(per_filament)
+    ages[-1] = rng.random()
+    tail = rng.standard_normal(per_filament + flow_normals)
+    new_walk[-per_filament:] = tail[:per_filament]
+    return n_new, walk, ages, new_walk, tail[per_filament:]
+
+
+_NO_DRAWS = flow_mod.freeze(np.empty(0))
+class _Constants(NamedTuple):
+    """What a step needs besides the state; the same every step of one configuration and dt."""
+
+    filaments: tuple  # the scalar arguments of _move_filaments after the arrays
+    flow: tuple  # phi, chol, dt, the two half-diffusivities, dx, dy (see flow.flow_step_inputs)
+    mean_new: float  # mean number of filaments released per step
+    normals_per_filament: int  # x, y and, with a vertical walk, depth
+
+
 _CONSTANTS: dict[tuple, tuple] = {}
 
 
-def _constants(state: PlumeState, dt_s: float) -> tuple[tuple, tuple]:
-    """The kernel's constants for a step of ``dt_s`` (the same every step of a configuration, so cached).
+def _constants(state: PlumeState, dt_s: float) -> _Constants:
+    """The step's constants, cached by the identity of the configuration objects and dt.
 
-    Keyed by the identity of the configuration objects, which the cache holds so that their ids
-    stay theirs; a state built on other (even equal) objects gets its own entry.
+    The cache holds the objects, so that their ids stay theirs; a state built on other (even
+    equal) objects gets its own entry.
     """
     p, s, f = state.params, state.source, state.flow
     key = (id(p), id(s), id(f.params), id(f.domain), dt_s)
@@ -127,15 +166,18 @@ def _constants(state: PlumeState, dt_s: float) -> tuple[tuple, tuple]:
         return hit[4]
     flow_inputs = flow_mod.flow_step_inputs(f, dt_s)  # checks dt_s
     d = f.domain
-    filament_constants = (
-        *f.geometry, f.params.bank_slowdown_fraction, d.x_max_m, d.y_max_m, d.depth_m, s.x_m, s.y_m, s.depth_m,
-        p.initial_radius_sq_m2, p.filament_rate_hz * dt_s, float(dt_s), p.centre_spread_m_per_sqrt_s,
-        p.vertical_spread_m_per_sqrt_s, p.sinking_speed_mps, p.growth_m2ps)
-    flow_constants = flow_inputs[3:5] + flow_inputs[7:]  # phi, chol, then dt, the diffusivities, dx, dy
+    constants = _Constants(
+        filaments=(*f.geometry, f.params.bank_slowdown_fraction, d.x_max_m, d.y_max_m, d.depth_m,
+                   s.x_m, s.y_m, s.depth_m, p.initial_radius_sq_m2, float(dt_s), p.centre_spread_m_per_sqrt_s,
+                   p.vertical_spread_m_per_sqrt_s, p.sinking_speed_mps, p.growth_m2ps),
+        flow=flow_inputs[3:5] + flow_inputs[7:],
+        mean_new=p.filament_rate_hz * dt_s,
+        normals_per_filament=3 if p.vertical_spread_m_per_sqrt_s > 0.0 else 2,
+    )
     if len(_CONSTANTS) >= 64:
         _CONSTANTS.clear()
-    _CONSTANTS[key] = (p, s, f.params, d, (filament_constants, flow_constants))
-    return filament_constants, flow_constants
+    _CONSTANTS[key] = (p, s, f.params, d, constants)
+    return constants
 
 
 def advance(state: PlumeState, duration_s: float, rng: np.random.Generator) -> PlumeState:
@@ -201,38 +243,45 @@ def _reflect(z, depth):
 
 
 @njit(cache=True)
-def _step_kernel(x, y, z, r2, u, v, noise, mean_u, mean_v, filament_constants, flow_constants, rng):
+def _step_kernel(x, y, z, r2, u, v, noise, mean_u, mean_v, filament_constants, flow_constants,
+                 walk, ages, new_walk, flow_normals):
     """One plume step in one call: the filaments in the flow at the start of the step, then the flow.
 
     Returns the filaments as one (4, n) array (x, y, depth, R^2; the first ``n_live`` columns
-    are live), the number released, u and v as one (2, nx, ny) array, and the noise state.
+    are live), u and v as one (2, nx, ny) array, and the noise state.
     """
-    filaments, n_live, n_new = _move_filaments(x, y, z, r2, u, v, *filament_constants, rng)
+    filaments, n_live = _move_filaments(x, y, z, r2, u, v, *filament_constants, walk, ages, new_walk)
     phi, chol, dt, dif_x, dif_y, dx, dy = flow_constants
-    u1, v1, noise1 = flow_step_kernel(u, v, noise, phi, chol, mean_u, mean_v, dt, dif_x, dif_y, dx, dy, rng)
+    u1, v1, noise1 = flow_step_kernel(u, v, noise, phi, chol, mean_u, mean_v, dt, dif_x, dif_y, dx, dy,
+                                      flow_normals)
     uv = np.empty((2,) + u1.shape)
     uv[0] = u1
     uv[1] = v1
-    return filaments, n_live, n_new, uv, noise1
+    return filaments, n_live, uv, noise1
 
 
 @njit(cache=True)
 def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, y_mid, half_width, bank_fraction, x1, y1, depth,
-                    src_x, src_y, src_z, r0_sq, mean_new, dt, sigma_c, sigma_z, w_sink, gamma, rng):
-    n_new = rng.poisson(mean_new)
+                    src_x, src_y, src_z, r0_sq, dt, sigma_c, sigma_z, w_sink, gamma, walk_normals, ages, new_normals):
+    """Move the live filaments and release ``ages.size`` new ones; normals are consumed in order
+    (x, y and, when ``sigma_z > 0``, depth per filament), ``ages`` are uniforms in [0, 1)."""
+    n_new = ages.size
     n = x.size
     out = np.empty((4, n + n_new))
     ox, oy, oz, orr = out[0], out[1], out[2], out[3]
     walk = sigma_c * math.sqrt(dt)
     walk_z = sigma_z * math.sqrt(dt)
     k = 0
+    w = 0
     for i in range(n):
         u, v = bilinear(ug, vg, x[i], y[i], x0, y0, dx, dy, y_mid, half_width, bank_fraction)
-        xi = x[i] + u * dt + walk * rng.standard_normal()
-        yi = y[i] + v * dt + walk * rng.standard_normal()
+        xi = x[i] + u * dt + walk * walk_normals[w]
+        yi = y[i] + v * dt + walk * walk_normals[w + 1]
+        w += 2
         zi = z[i] + w_sink * dt
         if sigma_z > 0.0:
-            zi += walk_z * rng.standard_normal()
+            zi += walk_z * walk_normals[w]
+            w += 1
         if x0 <= xi <= x1 and y0 <= yi <= y1:
             ox[k] = xi
             oy[k] = yi
@@ -240,21 +289,24 @@ def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, y_mid, half_width, bank
             orr[k] = r2[i] + gamma * dt
             k += 1
     u_src, v_src = bilinear(ug, vg, src_x, src_y, x0, y0, dx, dy, y_mid, half_width, bank_fraction)
-    for _ in range(n_new):
-        age = rng.random() * dt
+    w = 0
+    for j in range(n_new):
+        age = ages[j] * dt
         root = math.sqrt(age)
-        xi = src_x + u_src * age + sigma_c * root * rng.standard_normal()
-        yi = src_y + v_src * age + sigma_c * root * rng.standard_normal()
+        xi = src_x + u_src * age + sigma_c * root * new_normals[w]
+        yi = src_y + v_src * age + sigma_c * root * new_normals[w + 1]
+        w += 2
         zi = src_z + w_sink * age
         if sigma_z > 0.0:
-            zi += sigma_z * root * rng.standard_normal()
+            zi += sigma_z * root * new_normals[w]
+            w += 1
         if x0 <= xi <= x1 and y0 <= yi <= y1:
             ox[k] = xi
             oy[k] = yi
             oz[k] = _reflect(zi, depth)
             orr[k] = r0_sq + gamma * age
             k += 1
-    return out, k, n_new
+    return out, k
 
 
 @njit(cache=True)
