@@ -1,6 +1,10 @@
-"""Plume benchmark: prints its figures (targets from issue 3 in brackets).
+"""Plume benchmark: prints its figures (targets from issues 3 and 16 in brackets).
 
-1. Seconds to simulate 600 s of S3 at the episode step, and the real-time factor [>= 1000x, one core].
+1. Seconds to simulate 600 s of S3 at the episode step, and the real-time factor [>= 2000x, one core],
+   both in wall time and in this thread's processor time (``time.thread_time``: the time it ran on a
+   core, which does not count the waits of a loaded machine; the verdict is on it). Beside it, the
+   same run's baseline, which moves with the machine as ours does: the pure-numpy reference step of
+   the tests (``tests/support/plume_reference``, vectorised numpy and scipy) from the same state.
 2. Microseconds per point query (concentration, current) at S3's steady-state filament count [<= 20 us].
 3. Against the published pompy package (if installed) on Farrell's configuration, in this process:
    u = 1 m/s, K = 10 m^2/s, sigma_c = 2, 10 filaments/s, R0^2 = 0.001 m^2, gamma = 0.001 m^2/s,
@@ -21,18 +25,21 @@ import time
 import numpy as np
 
 from scenarios.catalog import load_scenario
+from tests.support import plume_reference as ref
 from vehicle_model import flow as fl
 from vehicle_model import plume as pl
 from vehicle_model.environment import Domain, FlowParams, PlumeParams, Source
 
+S3_TARGET_X = 2000.0
 
-def best_of(fn, repeats: int) -> tuple[float, float]:
-    """(best, worst) wall seconds of ``repeats`` calls."""
+
+def best_of(fn, repeats: int, clock=time.perf_counter) -> tuple[float, float]:
+    """(best, worst) seconds of ``repeats`` calls on ``clock``."""
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return min(times), max(times)
 
 
@@ -43,6 +50,22 @@ def run_steps(state: pl.PlumeState, dt: float, n: int, seed: int) -> pl.PlumeSta
     return state
 
 
+def reference_steps(state: pl.PlumeState, dt: float, n: int, seed: int) -> None:
+    """``n`` steps of the numpy reference (filaments, then the flow), as the tests' oracle runs them."""
+    rng = np.random.default_rng(seed)
+    f = state.flow
+    p = f.params
+    phi, chol = fl.noise_transition(dt, p.noise_damping, p.noise_freq_radps, p.noise_gain)
+    for _ in range(n):
+        x, y, z, r2, _, _ = ref.step_filaments(state, dt, rng)
+        mean_u, mean_v = fl.mean_velocity(p, f.time_s + dt, f.swing_phase_rad)
+        u, v, noise = ref.step_flow(f.u_mps, f.v_mps, f.noise, phi, chol, mean_u, mean_v, dt, 0.5 * p.kx_m2ps,
+                                    0.5 * p.ky_m2ps, f.grid_dx_m, f.grid_dy_m, rng)
+        f = fl.FlowState(f.time_s + dt, u, v, noise, f.swing_phase_rad, f.domain, p)
+        state = pl.PlumeState(state.time_s + dt, f, x, y, z, r2, state.released_g, state.removed_g,
+                              state.filament_mass_g, state.source, state.params)
+
+
 def bench_s3(repeats: int) -> pl.PlumeState:
     s = load_scenario("s3")
     rng = np.random.default_rng(1)
@@ -50,8 +73,17 @@ def bench_s3(repeats: int) -> pl.PlumeState:
     dt = s.plume.dt_s
     n = round(600.0 / dt)
     best, worst = best_of(lambda: run_steps(state, dt, n, 2), repeats)
-    print(f"S3, 600 s at dt = {dt} s ({n} steps, ~{state.n_filaments} filaments): "
-          f"{best:.3f} s best, {worst:.3f} s worst of {repeats}; real-time factor {600 / best:.0f}x [>= 1000x]")
+    cpu, cpu_worst = best_of(lambda: run_steps(state, dt, n, 2), repeats, time.thread_time)
+    n_ref = 200
+    ref_cpu, _ = best_of(lambda: reference_steps(state, dt, n_ref, 2), repeats, time.thread_time)
+    ours_per_step, ref_per_step = cpu / n, ref_cpu / n_ref
+    factor = 600 / cpu
+    print(f"S3, 600 s at dt = {dt} s ({n} steps, ~{state.n_filaments} filaments): wall {best:.3f} s best, "
+          f"{worst:.3f} s worst of {repeats} (real-time factor {600 / best:.0f}x); processor time {cpu:.3f} s best, "
+          f"{cpu_worst:.3f} s worst: real-time factor {factor:.0f}x on one core [>= {S3_TARGET_X:.0f}x: "
+          f"{'met' if factor >= S3_TARGET_X else 'NOT met'}]")
+    print(f"  same run, the numpy reference step: {ref_per_step * 1e3:.2f} ms per step (processor time), "
+          f"ours {ours_per_step * 1e6:.1f} us: {ref_per_step / ours_per_step:.0f}x the reference")
     return state
 
 
