@@ -9,7 +9,9 @@ speed-up with its verdict. Every process it starts is stopped when it ends, also
 The campaign is timed on warm workers: before each timed run every worker runs one episode outside
 the campaign (imports, numba caches loaded), because that cost is paid once per worker process, not
 per episode, and would otherwise weigh on a 24-episode campaign as it never does on 1200 (it is
-printed too).
+printed too). Dask's task stream shows where the rest goes: how long an episode computes on 1 and on
+2 workers (longer on 2 when the machine's cores are shared with other work) and how busy the
+workers were (idle time: scheduling, per-task overhead, the tail of the last episodes).
 
     python -m benchmarks.dask_scaling [--runs 4] [--scenarios s1,s2,s3] [--strategies fast_cognitive,hybrid]
 """
@@ -130,6 +132,7 @@ def main() -> None:
     n_episodes = len(spec.scenarios) * len(spec.strategies) * spec.runs
     walls: dict[int, float] = {}
     records: dict[int, list[Record]] = {}
+    episode_s: dict[int, float] = {}
     with tempfile.TemporaryDirectory(prefix="dask-scaling-") as tmp, cluster(Path(tmp)) as (address, procs):
         with Client(address, timeout=START_TIMEOUT_S) as client:
             for n_workers in (1, 2):
@@ -142,9 +145,10 @@ def main() -> None:
                                                       progress=False)
                     walls[n_workers] = time.perf_counter() - t0
                 busy = busy_seconds(stream.data)
+                episode_s[n_workers] = sum(busy) / len(busy)
                 print(f"{n_workers} worker{'s' if n_workers > 1 else ' '}: {n_episodes} episodes in "
                       f"{walls[n_workers]:.1f} s ({n_episodes / walls[n_workers] * 60:.0f} per minute); "
-                      f"an episode computes {sum(busy) / len(busy):.2f} s on average, the workers were busy "
+                      f"an episode computes {episode_s[n_workers]:.2f} s on average, the workers were busy "
                       f"{sum(busy) / (n_workers * walls[n_workers]):.0%} of the wall time; warm-up episode on each "
                       f"worker first: {warm:.1f} s", flush=True)
     same = untimed(records[1]) == untimed(records[2])
@@ -155,6 +159,9 @@ def main() -> None:
     print(f"records identical apart from processor times; speed-up 1 -> 2 workers {speedup:.2f}x "
           f"[>= {TARGET_SPEEDUP}x: {'met' if speedup >= TARGET_SPEEDUP else 'NOT met'}] "
           f"(machine: {os.cpu_count()} cores)")
+    print(f"  where it goes: an episode computes {episode_s[2] / episode_s[1] - 1:+.0%} longer on 2 workers than on 1 "
+          f"(the cores are shared: with nothing else running this is ~0), so {2 * episode_s[1] / episode_s[2]:.2f}x "
+          f"was possible; the rest is time the workers were idle (scheduling, the last episodes' tail)")
 
 
 if __name__ == "__main__":
