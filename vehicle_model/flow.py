@@ -153,10 +153,10 @@ def step_flow(state: FlowState, dt_s: float, rng: np.random.Generator) -> FlowSt
 
 
 def flow_step_inputs(state: FlowState, dt_s: float) -> tuple:
-    """The arguments of :func:`flow_step_kernel` (all but the generator) for a step of ``dt_s``.
+    """The arguments of :func:`flow_step_kernel` (all but the noise's normals) for a step of ``dt_s``.
 
-    The plume calls the kernel from its own fused kernel, since handing a ``Generator`` to numba
-    costs several microseconds per call.
+    The plume calls the kernel from its own fused kernel, with the normals drawn by numpy in its
+    own draw order: numba types a ``Generator`` argument in Python on every call (~10 us).
     """
     if not dt_s > 0:
         raise ValueError(f"dt_s must be > 0, got {dt_s!r}")

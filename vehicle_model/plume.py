@@ -119,9 +119,9 @@ def _draws(rng: np.random.Generator, mean_new: float, n_live: int, per_filament:
 
     numpy's bulk ``standard_normal(n)`` gives the same numbers as ``n`` single draws, and numba's
     ``Generator`` methods reproduce numpy's, so this is the stream a kernel drawing one number
-    at a time would see; drawing here spares numba's slow ``Generator`` argument (see
-    :func:`flow.flow_step_inputs`). Returns (new filaments, live walk, release ages (fractions
-    of the step), new walk, the flow's normals).
+    at a time would see; drawing here spares the kernel numba's slow ``Generator`` argument.
+    Returns (new filaments, live walk, release ages (fractions of the step), new walk, the flow's
+    normals).
     """
     n_new = int(rng.poisson(mean_new))
     flow_normals = 2 * flow_mod.N_CHANNELS
@@ -141,6 +141,8 @@ def _draws(rng: np.random.Generator, mean_new: float, n_live: int, per_filament:
 
 
 _NO_DRAWS = flow_mod.freeze(np.empty(0))
+
+
 class _Constants(NamedTuple):
     """What a step needs besides the state; the same every step of one configuration and dt."""
 
