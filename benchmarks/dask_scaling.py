@@ -63,16 +63,22 @@ class Processes:
 
     def stop(self) -> None:
         for proc in reversed(self.procs):  # workers first, then the scheduler
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGTERM)
+            _signal_group(proc, signal.SIGTERM)  # the whole group: a nanny and its worker process
         deadline = time.monotonic() + STOP_TIMEOUT_S
         for proc in self.procs:
             try:
                 proc.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+                _signal_group(proc, signal.SIGKILL)
                 proc.wait(timeout=STOP_TIMEOUT_S)
         self.procs.clear()
+
+
+def _signal_group(proc: subprocess.Popen, sig: int) -> None:
+    try:
+        os.killpg(proc.pid, sig)
+    except ProcessLookupError:  # the group is gone already
+        pass
 
 
 def _interrupted(signum, frame) -> None:
