@@ -11,9 +11,14 @@ geometry (water 3 m deep, sensor and assumed source at 0.5 m, flow 1 m/s towards
   particle is evaluated at every reading.
 
 Each stream is run ``--repeats`` times from the same seed; the best mean and the spread of the means
-are printed (the machine is shared: timings are noisy), then whether every stream meets issue #5's
-target of ``TARGET_US`` per update. Run: ``taskset -c 1 python -m benchmarks.belief`` (the script
-pins itself to the first core it may use).
+are printed. The means are processor time of this thread over the whole pass (time the scheduler gave
+to other processes on a shared core is not counted, as it is in the wall-clock median and p90 of single
+updates). Every figure is printed beside the numpy reference model measured in the same run, as a ratio,
+and the verdicts on issue #16's targets (``TARGET_UPDATE_US`` per update on the worst stream,
+``TARGET_SUMMARY_US`` per summary) are given twice: as measured, and scaled by the reference (the targets
+hold at the reference's ``REFERENCE_QUIET_US`` on a quiet core), which is the fair verdict on a loaded
+machine. Run: ``taskset -c 1 python -m benchmarks.belief`` (the script pins itself to the first core it
+may use).
 """
 
 from __future__ import annotations
@@ -34,7 +39,9 @@ SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 GEO = dict(water_depth_m=3.0, sensor_depth_m=0.5, source_depth_m=0.5)
 FLOW = dict(flow_speed_mps=1.0, flow_direction_rad=math.pi)
 PAPER_S_PER_MISSION, PAPER_DECISIONS = 3.42, 16  # Orange Pi 3, field trials (paper, section 5.2)
-TARGET_US = 50.0  # issue #5: microseconds per update, N = 5000, one core
+TARGET_UPDATE_US = 20.0  # issue #16: microseconds per update (worst stream), N = 5000, one core
+TARGET_SUMMARY_US = 20.0  # issue #16: microseconds per summary (the metrics of one decision)
+REFERENCE_QUIET_US = 11_500.0  # the numpy reference per reading on a quiet core when the targets were set
 
 
 def readings(path: np.ndarray, q_gps: float) -> np.ndarray:
@@ -52,29 +59,32 @@ def converged(n: int) -> ParticleBelief:
     return b
 
 
-def run(make: callable, path: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, ParticleBelief]:
-    """Per-update times (us) and particles updated per reading, one pass over the stream."""
+def run(make: callable, path: np.ndarray, z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, ParticleBelief]:
+    """One pass over the stream: the mean processor time per update (us), the wall-clock time of every
+    update (us) and the particles updated per reading."""
     b = make()
     times = np.empty(len(z))
     seen = np.empty(len(z))
     clock = time.perf_counter
+    cpu = time.thread_time()
     for i, ((x, y), zi) in enumerate(zip(path, z, strict=True)):
         t = clock()
         b.update(x, y, zi)
         times[i] = clock() - t
         seen[i] = b.n_seen_last
-    return times * 1e6, seen, b
+    return (time.thread_time() - cpu) / len(z) * 1e6, times * 1e6, seen, b
 
 
-def report(name: str, make: callable, path: np.ndarray, z: np.ndarray, repeats: int) -> float:
+def report(name: str, make: callable, path: np.ndarray, z: np.ndarray, repeats: int, ref_us: float) -> float:
     """Print the best of ``repeats`` passes (by mean) and the spread of the means; return the best mean."""
     passes = [run(make, path, z) for _ in range(repeats)]
-    means = [p[0].mean() for p in passes]
-    t, seen, b = passes[int(np.argmin(means))]
-    print(f"{name:<13}{len(z):>4} updates: mean {t.mean():5.1f} us (means {min(means):.1f}-{max(means):.1f}), "
-          f"median {np.median(t):5.1f}, p90 {np.percentile(t, 90):5.1f}; {b.n_resamples:>2} resamples; "
-          f"{seen.mean():4.0f} particles updated per reading")
-    return float(t.mean())
+    means = [p[0] for p in passes]
+    mean, t, seen, b = passes[int(np.argmin(means))]
+    print(f"{name:<13}{len(z):>4} updates: mean {mean:5.1f} us = 1/{ref_us / mean:,.0f} of the reference "
+          f"(means {min(means):.1f}-{max(means):.1f}), wall median {np.median(t):5.1f}, "
+          f"p90 {np.percentile(t, 90):5.1f}; "
+          f"{b.n_resamples:>2} resamples; {seen.mean():4.0f} particles updated per reading")
+    return mean
 
 
 def main() -> None:
@@ -89,41 +99,50 @@ def main() -> None:
     path = zigzag()
     z100, z20 = readings(path, 100.0), readings(path, 20.0)
     run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)  # load the kernels
-    print(f"belief benchmark: N = {n}, one core, best of {args.repeats}")
+    ref_b = ParticleBelief(params, rng=np.random.default_rng(0), **GEO)
+    ref_us = min(_timed(lambda: concentration_reference(100.0, 0.0, ref_b.particles, **FLOW, **GEO), 3)
+                 for _ in range(5))
+    print(f"belief benchmark: N = {n}, one core, best of {args.repeats}; the numpy reference model takes "
+          f"{ref_us:,.0f} us per reading in this run ({ref_us / REFERENCE_QUIET_US:.2f}x its quiet-core "
+          f"{REFERENCE_QUIET_US:,.0f} us)")
     mean_100 = report("zigzag Q=100", lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO),
-                      path, z100, args.repeats)
+                      path, z100, args.repeats, ref_us)
     mean_20 = report("zigzag Q=20", lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z20,
-                     args.repeats)
+                     args.repeats, ref_us)
     near = np.column_stack([np.linspace(126.0, 135.0, 400), 2.0 + np.sin(np.arange(400) / 7.0)])
     z_near = np.array([float(converged(1).predict(x, y, np.array([141.0, 2.0, 100.0, 0.05, 0.02]))[0])
                        for x, y in near])
-    mean_worst = report("worst case", lambda: converged(n), near, z_near, args.repeats)
+    mean_worst = report("worst case", lambda: converged(n), near, z_near, args.repeats, ref_us)
     slowest = max(mean_100, mean_20, mean_worst)
 
-    _, _, b = run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)
+    _, _, _, b = run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)
     x, y = path[-1]
     summary(b, x, y)
     best = min(_timed(lambda: summary(b, x, y), 50) for _ in range(args.repeats))
-    print(f"summary (metrics) {best:6.1f} us;  one decision = update + summary: {mean_100 + best:6.1f} us")
+    print(f"summary (metrics) {best:6.1f} us = 1/{ref_us / best:,.0f} of the reference;  one decision = worst "
+          f"update + summary: {slowest + best:6.1f} us")
     # a field mission: the paper's 156 s at 2 Hz, 16 decisions
     n_updates = int(156.07 * 2)
     mission_s = (n_updates * mean_100 + PAPER_DECISIONS * best) * 1e-6
     print(f"a 156 s mission (312 updates, 16 decisions): {mission_s * 1e3:.1f} ms of belief computation, "
           f"{mission_s / PAPER_DECISIONS * 1e3:.2f} ms per decision; the paper's boat: {PAPER_S_PER_MISSION} s, "
           f"{PAPER_S_PER_MISSION / PAPER_DECISIONS * 1e3:.0f} ms per decision (Orange Pi 3, whole strategy)")
-    ref_b = ParticleBelief(params, rng=np.random.default_rng(0), **GEO)
-    t = min(_timed(lambda: concentration_reference(100.0, 0.0, ref_b.particles, **FLOW, **GEO), 3)
-            for _ in range(3))
-    print(f"for scale: the numpy reference model alone takes {t:,.0f} us per reading")
-    verdict = "met" if slowest <= TARGET_US else "not met"
-    print(f"target {TARGET_US:.0f} us: {verdict} (worst stream {slowest:.1f} us)")
+    scale = ref_us / REFERENCE_QUIET_US
+    for label, factor in (("as measured", 1.0), (f"scaled by the reference ({scale:.2f}x)", scale)):
+        update_ok = slowest <= TARGET_UPDATE_US * factor
+        summary_ok = best <= TARGET_SUMMARY_US * factor
+        print(f"targets {TARGET_UPDATE_US:.0f} us per update, {TARGET_SUMMARY_US:.0f} us per summary, {label}: "
+              f"update {'met' if update_ok else 'not met'} (worst stream {slowest:.1f} us vs "
+              f"{TARGET_UPDATE_US * factor:.1f}), summary {'met' if summary_ok else 'not met'} ({best:.1f} us vs "
+              f"{TARGET_SUMMARY_US * factor:.1f})")
 
 
 def _timed(f: callable, k: int) -> float:
-    t = time.perf_counter()
+    """Processor time of this thread per call of ``f`` (us), over ``k`` calls."""
+    t = time.thread_time()
     for _ in range(k):
         f()
-    return (time.perf_counter() - t) / k * 1e6
+    return (time.thread_time() - t) / k * 1e6
 
 
 if __name__ == "__main__":

@@ -202,6 +202,11 @@ class PlumeKernel:
         _concentration_all(x_m, y_m, self.cos_d, self.sin_d, self.k, self.img_d2, self.coef, self.geo, self.pack,
                            self.thin_i, self.thick_i, out)
 
+    def evaluate_theta(self, x_m: float, y_m: float, theta_t: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`set_particles` ``(theta_t)`` then :meth:`evaluate`, in one call (the same numbers)."""
+        _concentration_theta(x_m, y_m, theta_t, self.flow_speed_mps, self.water_depth_m, self.cos_d, self.sin_d,
+                             self.k, self.img_d2, self.coef, self.geo, self.pack, self.thin_i, self.thick_i, out)
+
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def plume_prepare(x: float, y: float, cos_d: float, sin_d: float, k: np.ndarray, geo: np.ndarray, lin: float,
@@ -387,6 +392,15 @@ def _concentration_all(x: float, y: float, cos_d: float, sin_d: float, k: np.nda
         out[thick_i[t]] = pack[K_THICK_C, t]
 
 
+@njit(cache=True, error_model="numpy")
+def _concentration_theta(x: float, y: float, theta_t: np.ndarray, flow_speed_mps: float, water_depth_m: float,
+                         cos_d: float, sin_d: float, k: np.ndarray, img_d2: np.ndarray, coef: np.ndarray,
+                         geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray, thick_i: np.ndarray,
+                         out: np.ndarray) -> None:
+    particle_constants(theta_t, flow_speed_mps, water_depth_m, k)
+    _concentration_all(x, y, cos_d, sin_d, k, img_d2, coef, geo, pack, thin_i, thick_i, out)
+
+
 def concentration(x_m: float, y_m: float, theta: np.ndarray, *, flow_speed_mps: float, flow_direction_rad: float,
                   water_depth_m: float, sensor_depth_m: float, source_depth_m: float) -> np.ndarray:
     """Concentration (g/m^3) at the sensor at ``(x_m, y_m)`` for each row ``[x_s, y_s, Q, D_y, D_z]`` of
@@ -394,7 +408,6 @@ def concentration(x_m: float, y_m: float, theta: np.ndarray, *, flow_speed_mps: 
     th = as_theta(theta)
     kernel = PlumeKernel(th.shape[0], flow_speed_mps=flow_speed_mps, flow_direction_rad=flow_direction_rad,
                          water_depth_m=water_depth_m, sensor_depth_m=sensor_depth_m, source_depth_m=source_depth_m)
-    kernel.set_particles(np.ascontiguousarray(th.T))
     out = np.empty(th.shape[0])
-    kernel.evaluate(float(x_m), float(y_m), out)
+    kernel.evaluate_theta(float(x_m), float(y_m), np.ascontiguousarray(th.T), out)
     return out

@@ -1,7 +1,10 @@
 """Belief metrics: what the strategies read off the particle cloud, one documented function each.
 
 All take a :class:`~autonomy.belief.particle_filter.ParticleBelief` ``b``; positions are local ENU
-metres, and "left"/"right" are as seen looking downstream (along the flow direction ``u_d``).
+metres, and "left"/"right" are as seen looking downstream (along the flow direction ``u_d``). The
+weighted moments behind them come from one numba kernel, :func:`cloud_moments` (two passes over the
+cloud: the sums, then the centred second moments), so that a whole :func:`summary` costs about as much
+as one pass of the particle filter's update; its numpy reference is in the tests.
 """
 
 from __future__ import annotations
@@ -11,14 +14,68 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from autonomy.belief.gaussian_plume import D_Y, X_S, Y_S
+from autonomy.belief.gaussian_plume import D_Y, D_Z, X_S, Y_S, Q
 from autonomy.belief.particle_filter import ParticleBelief
+
+# Layout of the vector written by cloud_moments.
+M_MEAN = 0  # 5 entries: the weighted mean of theta
+M_VAR_X, M_VAR_Y, M_MAP = 5, 6, 7  # the weighted variances of x_s and y_s; the MAP particle's index
+N_MOMENTS = 8
+
+
+@njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz", "nnan", "contract"})
+def cloud_moments(theta: np.ndarray, w: np.ndarray, llh: np.ndarray, out: np.ndarray) -> None:
+    """The weighted mean of ``theta`` (5, N) with weights ``w`` (any positive scale), the weighted
+    variances of its rows X_S and Y_S (centred on that mean) and the index of the first largest ``llh``,
+    into ``out`` (rows M_*). Three vectorised passes (the sums, the centred squares, the maximum of
+    ``llh``) and a scan that stops at the maximum. Everything must be finite (``nnan``: LLVM may assume
+    it, which lets the maximum vectorise)."""
+    xs, ys, q, dy, dz = theta[X_S], theta[Y_S], theta[Q], theta[D_Y], theta[D_Z]
+    n = w.shape[0]
+    total = s_x = s_y = s_q = s_dy = s_dz = 0.0
+    for i in range(n):
+        wi = w[i]
+        total += wi
+        s_x += wi * xs[i]
+        s_y += wi * ys[i]
+        s_q += wi * q[i]
+        s_dy += wi * dy[i]
+        s_dz += wi * dz[i]
+    mx, my = s_x / total, s_y / total
+    vx = vy = 0.0
+    for i in range(n):
+        ex = xs[i] - mx
+        ey = ys[i] - my
+        vx += w[i] * ex * ex
+        vy += w[i] * ey * ey
+    top = llh[0]
+    for i in range(n):
+        top = max(top, llh[i])
+    first = 0
+    while llh[first] != top and first < n - 1:
+        first += 1
+    out[M_MEAN + X_S] = mx
+    out[M_MEAN + Y_S] = my
+    out[M_MEAN + Q] = s_q / total
+    out[M_MEAN + D_Y] = s_dy / total
+    out[M_MEAN + D_Z] = s_dz / total
+    out[M_VAR_X] = vx / total
+    out[M_VAR_Y] = vy / total
+    out[M_MAP] = first
+
+
+def moments(b: ParticleBelief) -> np.ndarray:
+    """:func:`cloud_moments` of ``b``: a fresh vector, rows M_*."""
+    out = np.empty(N_MOMENTS)
+    cloud_moments(*b.cloud, out)
+    return out
 
 
 def estimate_mean(b: ParticleBelief) -> np.ndarray:
     """The weighted mean of theta, ``[x_s, y_s, Q, D_y, D_z]``."""
-    return b.weights @ b.particles
+    return moments(b)[M_MEAN:M_MEAN + 5].copy()
 
 
 def estimate_map(b: ParticleBelief) -> np.ndarray:
@@ -28,22 +85,17 @@ def estimate_map(b: ParticleBelief) -> np.ndarray:
     return b.particles[int(np.argmax(b.log_likelihoods))].copy()
 
 
-def _source_cov(b: ParticleBelief) -> np.ndarray:
-    w, xy = b.weights, b.particles[:, X_S:Y_S + 1]
-    d = xy - w @ xy
-    return (d * w[:, None]).T @ d
-
-
 def uncertainty_m(b: ParticleBelief) -> float:
     """``U_t = sqrt(trace(Sigma_xy))``: the RMS distance of the particles' sources from the mean,
     in metres (the quantity compared with ``theta_1``)."""
-    return float(math.sqrt(max(np.trace(_source_cov(b)), 0.0)))
+    m = moments(b)
+    return math.sqrt(m[M_VAR_X] + m[M_VAR_Y])
 
 
 def source_std_m(b: ParticleBelief) -> tuple[float, float]:
     """The weighted standard deviations of x_s and y_s (ENU), the radii scale of the declaration ellipse."""
-    cov = _source_cov(b)
-    return float(math.sqrt(max(cov[0, 0], 0.0))), float(math.sqrt(max(cov[1, 1], 0.0)))
+    m = moments(b)
+    return math.sqrt(m[M_VAR_X]), math.sqrt(m[M_VAR_Y])
 
 
 def _downstream(b: ParticleBelief, theta: np.ndarray, x_m: float, y_m: float) -> float:
@@ -107,7 +159,7 @@ def _boundaries(b: ParticleBelief, theta: np.ndarray, x_m: float, y_m: float) ->
     c_axis = 0.0
     half = 0.0
     if along > 0:
-        c_axis = float(b.predict(cx, cy, theta)[0])
+        c_axis = b.predict_one(cx, cy, theta)
         tau = b.search.tau_d_gpm3
         if c_axis > tau:
             half = _sigma_y(b, theta, along) * math.sqrt(2.0 * math.log(c_axis / tau))
@@ -141,12 +193,12 @@ class BeliefSummary:
 
 
 def summary(b: ParticleBelief, x_m: float, y_m: float) -> BeliefSummary:
-    """All the metrics of ``b`` for an agent at ``(x_m, y_m)``."""
-    theta = estimate_mean(b)
-    std_x, std_y = source_std_m(b)
+    """All the metrics of ``b`` for an agent at ``(x_m, y_m)``, from one :func:`cloud_moments`."""
+    m = moments(b)
+    theta = m[M_MEAN:M_MEAN + 5]
+    var_x, var_y, i_map = m[M_VAR_X], m[M_VAR_Y], int(m[M_MAP])
     return BeliefSummary(
-        agent_xy_m=(float(x_m), float(y_m)), mean=tuple(float(v) for v in theta),
-        map=tuple(float(v) for v in estimate_map(b)), uncertainty_m=math.hypot(std_x, std_y),
-        source_std_m=(std_x, std_y), plume_width_m=_sigma_y(b, theta, _downstream(b, theta, x_m, y_m)),
-        boundaries=_boundaries(b, theta, x_m, y_m), ess=b.ess, n_updates=b.n_updates, n_rejected=b.n_rejected,
-        n_resamples=b.n_resamples)
+        agent_xy_m=(float(x_m), float(y_m)), mean=tuple(theta.tolist()), map=tuple(b.cloud[0][:, i_map].tolist()),
+        uncertainty_m=math.sqrt(var_x + var_y), source_std_m=(math.sqrt(var_x), math.sqrt(var_y)),
+        plume_width_m=_sigma_y(b, theta, _downstream(b, theta, x_m, y_m)), boundaries=_boundaries(b, theta, x_m, y_m),
+        ess=b.ess, n_updates=b.n_updates, n_rejected=b.n_rejected, n_resamples=b.n_resamples)

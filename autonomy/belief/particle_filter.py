@@ -41,6 +41,8 @@ from numba import njit
 
 from autonomy.belief.batch_exp import exp_batch, exp_inline
 from autonomy.belief.gaussian_plume import (
+    D_Y,
+    D_Z,
     FLUSH,
     K_THICK_C,
     K_THICK_Q,
@@ -308,6 +310,7 @@ class ParticleBelief:
                 raise ValueError(f"search.{name} out of range: {getattr(search, name)!r}")
         n = search.n_particles
         self._kernels: dict[int, PlumeKernel] = {}
+        self._out_one = np.empty(1)
         self._plume = PlumeKernel(n, flow_speed_mps=search.flow_speed_mps, flow_direction_rad=search.flow_direction_rad,
                                   water_depth_m=water_depth_m, sensor_depth_m=sensor_depth_m,
                                   source_depth_m=source_depth_m)
@@ -343,6 +346,9 @@ class ParticleBelief:
         self._llh_new = np.empty(n)
         self._sd = np.empty(5)
         p = self._plume  # the arrays are only ever changed in place: their tuple is built once
+        self._cloud = (self._theta.view(), self._w.view(), self._llh.view())
+        for view in self._cloud:
+            view.flags.writeable = False
         self._update_args = (par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo, p.pack, p.thin_i, p.thick_i,
                              self._logw, self._w, self._llh, self._state)
         self.n_updates = 0
@@ -372,6 +378,13 @@ class ParticleBelief:
         return out
 
     @property
+    def cloud(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(theta, w, llh)``: the particles as rows (5, N), their weights up to a common positive
+        factor (divide by their sum for :attr:`weights`) and :attr:`log_likelihoods`; read-only views,
+        made once, of the arrays the filter changes in place (for the metrics' kernels)."""
+        return self._cloud
+
+    @property
     def log_likelihoods(self) -> np.ndarray:
         """Each particle's log-likelihood of all accepted readings, relative to a particle that predicts
         no tracer anywhere; resampled copies inherit their parent's. A read-only view."""
@@ -390,10 +403,21 @@ class ParticleBelief:
                 th.shape[0], flow_speed_mps=s.flow_speed_mps, flow_direction_rad=s.flow_direction_rad,
                 water_depth_m=self.water_depth_m, sensor_depth_m=self.sensor_depth_m,
                 source_depth_m=self.source_depth_m)
-        kernel.set_particles(np.ascontiguousarray(th.T))
         out = np.empty(th.shape[0])
-        kernel.evaluate(float(x_m), float(y_m), out)
+        kernel.evaluate_theta(float(x_m), float(y_m), np.ascontiguousarray(th.T), out)
         return out
+
+    def predict_one(self, x_m: float, y_m: float, theta: np.ndarray) -> float:
+        """:meth:`predict` for one ``theta`` (5,) (the same number), without its checks and allocations
+        beyond the first call: for the metrics, which ask it of the cloud's own (valid) mean."""
+        if not (theta.shape == (5,) and theta[D_Y] > 0.0 and theta[D_Z] > 0.0):
+            raise ValueError(f"predict_one: theta must be [x_s, y_s, Q, D_y, D_z] with D_y, D_z > 0, got {theta!r}")
+        kernel = self._kernels.get(1)
+        if kernel is None:
+            self.predict(x_m, y_m, theta)
+            kernel = self._kernels[1]
+        kernel.evaluate_theta(float(x_m), float(y_m), theta.reshape(5, 1), self._out_one)
+        return float(self._out_one[0])
 
     @property
     def ess(self) -> float:

@@ -19,6 +19,7 @@ from autonomy.belief import (
     summary,
     uncertainty_m,
 )
+from autonomy.belief.metrics import M_MAP, M_MEAN, M_VAR_X, M_VAR_Y, N_MOMENTS, cloud_moments
 from autonomy.config import SearchParams
 
 GEO = dict(water_depth_m=3.0, sensor_depth_m=0.5, source_depth_m=0.5)
@@ -127,3 +128,34 @@ def test_metrics_work_on_a_full_size_belief():
     # the uniform prior: std of U(a, a + w) is w / sqrt(12)
     assert s.source_std_m == pytest.approx((150 / math.sqrt(12), 30 / math.sqrt(12)), rel=0.03)
     assert s.ess == pytest.approx(5000.0)
+
+
+def test_moments_kernel_matches_numpy_reference():
+    rng = np.random.default_rng(7)
+    n = 5000
+    theta = np.array([rng.normal(140.0, 3.0, n), rng.normal(2.0, 1.0, n), rng.uniform(1.0, 900.0, n),
+                      rng.uniform(0.001, 0.2, n), rng.uniform(0.001, 0.2, n)])
+    w = rng.random(n) ** 20 * 1e-30  # any scale; many weights ~0
+    w[:50] = 0.0
+    llh = np.minimum(rng.normal(0.0, 3.0, n), 4.0)  # ties: the first of the largest is the MAP
+    out = np.empty(N_MOMENTS)
+    cloud_moments(theta, w, llh, out)
+    p = w / w.sum()
+    mean = theta @ p
+    np.testing.assert_allclose(out[M_MEAN:M_MEAN + 5], mean, rtol=1e-12)
+    np.testing.assert_allclose(out[[M_VAR_X, M_VAR_Y]], ((theta[:2] - mean[:2, None]) ** 2) @ p, rtol=1e-10)
+    assert out[M_MAP] == np.argmax(llh) and np.count_nonzero(llh == llh.max()) > 1
+
+
+def test_summary_is_the_separate_metrics_on_a_full_size_belief():
+    b = ParticleBelief(SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0)), rng=np.random.default_rng(3),
+                       **GEO)
+    for x in np.linspace(60.0, 120.0, 40):
+        b.update(x, 1.0, 4.0)
+    s = summary(b, 100.0, 2.0)
+    assert s.mean == pytest.approx(tuple(b.weights @ b.particles), rel=1e-12)
+    assert s.map == tuple(estimate_map(b))
+    assert s.uncertainty_m == uncertainty_m(b) and s.source_std_m == source_std_m(b)
+    assert s.boundaries == plume_boundaries(b, 100.0, 2.0)
+    theta = np.array(s.mean)
+    assert s.boundaries.centreline_gpm3 == b.predict(*s.boundaries.centre_xy_m, theta)[0]  # the same kernel

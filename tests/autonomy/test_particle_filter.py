@@ -251,3 +251,17 @@ def test_intermittent_likelihood_bounds_the_cost_of_a_missed_filament():
     b.set_particles(theta)
     b.update(x, y, c[1])  # particle 0's filament, particle 1's mean
     assert b.log_likelihoods[0] > 1.0 > 0.0 > b.log_likelihoods[1] >= math.log(0.8)
+
+
+def test_predict_one_is_predict_and_the_cloud_is_read_only():
+    b = ParticleBelief(SEARCH, rng=np.random.default_rng(6), **GEO)
+    theta = np.array([120.0, 1.0, 40.0, 0.05, 0.03])
+    for x, y in [(100.0, 1.5), (119.9, 1.0), (130.0, 0.0)]:
+        assert b.predict_one(x, y, theta) == b.predict(x, y, theta)[0]
+    with pytest.raises(ValueError, match="D_y, D_z > 0"):
+        b.predict_one(100.0, 0.0, np.array([120.0, 1.0, 40.0, 0.0, 0.03]))
+    theta_rows, w, llh = b.cloud
+    assert np.array_equal(theta_rows, b.particles.T) and np.array_equal(w / w.sum(), b.weights)
+    for view in b.cloud:
+        with pytest.raises(ValueError):
+            view[0] = 1.0
