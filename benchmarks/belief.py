@@ -50,6 +50,15 @@ def readings(path: np.ndarray, q_gps: float) -> np.ndarray:
     return np.maximum(c + np.random.default_rng(1).normal(0.0, 0.1, c.size), 0.0)
 
 
+def numpy_moments(b: ParticleBelief) -> tuple[np.ndarray, np.ndarray, int]:
+    """The weighted mean, the x_s-y_s covariance and the MAP index by numpy reductions (how the metrics
+    took them before ``metrics.cloud_moments``): the summary's same-run baseline."""
+    w, p = b.weights, b.particles
+    mean = w @ p
+    d = p[:, :2] - mean[:2]
+    return mean, (d * w[:, None]).T @ d, int(np.argmax(b.log_likelihoods))
+
+
 def converged(n: int) -> ParticleBelief:
     rng = np.random.default_rng(3)
     theta = np.column_stack([rng.normal(141.0, 1.5, n), rng.normal(2.0, 1.0, n), rng.uniform(50.0, 150.0, n),
@@ -119,8 +128,9 @@ def main() -> None:
     x, y = path[-1]
     summary(b, x, y)
     best = min(_timed(lambda: summary(b, x, y), 50) for _ in range(args.repeats))
-    print(f"summary (metrics) {best:6.1f} us = 1/{ref_us / best:,.0f} of the reference;  one decision = worst "
-          f"update + summary: {slowest + best:6.1f} us")
+    np_us = min(_timed(lambda: numpy_moments(b), 50) for _ in range(args.repeats))
+    print(f"summary (metrics) {best:6.1f} us = 1/{ref_us / best:,.0f} of the reference, {best / np_us:.2f}x its "
+          f"moments alone in numpy ({np_us:.1f} us);  one decision = worst update + summary: {slowest + best:6.1f} us")
     # a field mission: the paper's 156 s at 2 Hz, 16 decisions
     n_updates = int(156.07 * 2)
     mission_s = (n_updates * mean_100 + PAPER_DECISIONS * best) * 1e-6
