@@ -2,9 +2,9 @@
 
 All take a :class:`~autonomy.belief.particle_filter.ParticleBelief` ``b``; positions are local ENU
 metres, and "left"/"right" are as seen looking downstream (along the flow direction ``u_d``). The
-weighted moments behind them come from one numba kernel, :func:`cloud_moments` (two passes over the
-cloud: the sums, then the centred second moments), so that a whole :func:`summary` costs about as much
-as one pass of the particle filter's update; its numpy reference is in the tests.
+weighted moments behind them come from one numba kernel, :func:`cloud_moments` (vectorised passes over
+the cloud: the sums, the centred second moments, the largest log-likelihood), so that a whole
+:func:`summary` costs a fraction of one particle-filter update; its numpy reference is in the tests.
 """
 
 from __future__ import annotations
