@@ -18,7 +18,9 @@ pass over memory). About 20 vector operations per value:
 Error: within 1 ulp of libm's ``exp`` for ``EXP_FLUSH < x <= 709.78`` (tested against ``np.exp``);
 results below ``exp(EXP_FLUSH) ~ 3e-261`` are returned as exactly 0 (no subnormal numbers, whose
 arithmetic is slow), ``x > 709.78`` gives ``inf`` and NaN gives 0. :func:`exp_batch` applies it to an
-array in place.
+array in place. :func:`exp32_inline` is the same construction in float32 (degree 6, 8 lanes per AVX2
+instruction, within 2 float32 ulp, flushed to 0 below ``exp(EXP32_FLUSH)``), for the plume model's dense
+pass (:func:`autonomy.belief.gaussian_plume.plume_dense32`).
 """
 
 from __future__ import annotations
@@ -85,3 +87,66 @@ def exp_batch(x: np.ndarray, n: int) -> None:
     """``x[:n] = exp(x[:n])`` in place, by :func:`exp_inline`."""
     for i in range(n):
         x[i] = exp_inline(x[i])
+
+
+# --------------------------------------------------------------------------- float32
+
+EXP32_FLUSH = -86.0
+"""float32 results below ``exp(EXP32_FLUSH) ~ 4.5e-38`` are returned as 0 (no subnormal numbers)."""
+EXP32_POLY = (1.0, 1.0, 0.5, 0.16666415333747864, 0.04166635125875473, 0.00837512593716383, 0.0013941108481958508)
+"""float32 coefficients of r^0..r^6 of the polynomial for exp(r), |r| <= ln 2 / 2 (the degree-6 Chebyshev
+interpolant: relative error 2.5e-9 before rounding, well inside float32's 6e-8)."""
+_F = np.float32
+_P32 = tuple(_F(2.0 * c) for c in EXP32_POLY)
+_LOG2E_32 = _F(_LOG2E)
+_LN2_HI_32 = _F(0.693145751953125)  # ln 2 to 16 bits, so k * _LN2_HI_32 is exact for |k| < 2^8
+_LN2_LO_32 = _F(1.428606765330187e-06)
+_ROUND_32 = _F(12582912.0)  # 1.5 * 2^23
+_CAP_32 = _F(89.0)  # exp(89) > float32 max: inf
+_FLUSH_32 = _F(EXP32_FLUSH)
+_ZERO_32 = _F(0.0)
+_BIAS_32 = np.int32(126)
+_SHIFT_32 = np.int32(23)
+
+
+@intrinsic
+def _int32_bits_as_float32(typingctx, bits):
+    """The float32 whose IEEE-754 bit pattern is the int32 ``bits``."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.FloatType())
+    return types.float32(types.int32), codegen
+
+
+@intrinsic
+def _float32_bits(typingctx, value):
+    """The IEEE-754 bit pattern of the float32 ``value`` as an int32."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(32))
+    return types.int32(types.float32), codegen
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, inline="always")
+def exp32_inline(x: np.float32) -> np.float32:
+    """:func:`exp_inline` in float32 (8 lanes per AVX2 instruction instead of 4, and a degree-6
+    polynomial): within 2 ulp of float32 for ``EXP32_FLUSH < x <= 88.7``, 0 at or below ``EXP32_FLUSH``
+    (and for NaN), ``inf`` above 88.7. ``x`` must be a float32 (a float64 would be rounded first)."""
+    xi = min(x, _CAP_32)
+    t = xi * _LOG2E_32 + _ROUND_32
+    kf = t - _ROUND_32
+    r = (xi - kf * _LN2_HI_32) - kf * _LN2_LO_32
+    p = _P32[6]
+    p = p * r + _P32[5]
+    p = p * r + _P32[4]
+    p = p * r + _P32[3]
+    p = p * r + _P32[2]
+    p = p * r + _P32[1]
+    p = p * r + _P32[0]
+    scale = _int32_bits_as_float32((_float32_bits(t) + _BIAS_32) << _SHIFT_32)  # 2^(k-1)
+    return p * scale if x > _FLUSH_32 else _ZERO_32
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def exp32_batch(x: np.ndarray, n: int) -> None:
+    """``x[:n] = exp(x[:n])`` in place for a float32 array, by :func:`exp32_inline`."""
+    for i in range(n):
+        x[i] = exp32_inline(x[i])

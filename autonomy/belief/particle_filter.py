@@ -45,12 +45,10 @@ from autonomy.belief.gaussian_plume import (
     D_Z,
     FLUSH,
     K_THICK_C,
-    K_THICK_Q,
     K_THIN_C,
-    K_THIN_EX,
     PlumeKernel,
     as_theta,
-    plume_dense,
+    plume_dense32,
     plume_evaluate,
     plume_prepare,
     plume_select,
@@ -174,7 +172,8 @@ def _gains(c: np.ndarray, count: int, z: float, mode: int, par: np.ndarray) -> N
 @njit(cache=True, error_model="numpy")
 def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: float, sin_d: float, k: np.ndarray,
                       img_d2: np.ndarray, coef: np.ndarray, geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray,
-                      thick_i: np.ndarray, logw: np.ndarray, w: np.ndarray, llh: np.ndarray, state: np.ndarray) -> int:
+                      thick_i: np.ndarray, k32: np.ndarray, scratch32: np.ndarray, logw: np.ndarray, w: np.ndarray,
+                      llh: np.ndarray, state: np.ndarray) -> int:
     """Apply one reading ``z`` taken at ``(x, y)`` and refresh the weight sums; returns how many particles
     could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s."""
     n = logw.shape[0]
@@ -194,9 +193,9 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
     n_keep = plume_prepare(x, y, cos_d, sin_d, k, geo, lin, quad, DELTA_SKIP)
     shift = state[S_SHIFT]
     if not censored and n_keep > DENSE_FRACTION * n:
-        # most particles see the reading: the model and the weights densely, the same numbers
+        # most particles see the reading: the model (in float32) and the weights (float64) densely
         c = pack[K_THICK_C]
-        plume_dense(k, geo, img_d2, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], pack[K_THIN_EX], c)
+        plume_dense32(k32, geo, img_d2, coef, lin, quad, DELTA_SKIP, scratch32, c)
         _apply_dense(c, z, mode, par, shift, logw, w, llh)
     else:
         n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
@@ -350,7 +349,7 @@ class ParticleBelief:
         for view in self._cloud:
             view.flags.writeable = False
         self._update_args = (par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo, p.pack, p.thin_i, p.thick_i,
-                             self._logw, self._w, self._llh, self._state)
+                             p.k32, p.scratch32, self._logw, self._w, self._llh, self._state)
         self.n_updates = 0
         self.n_rejected = 0
         self.n_resamples = 0

@@ -6,7 +6,7 @@ from decimal import Decimal, localcontext
 
 import numpy as np
 
-from autonomy.belief.batch_exp import EXP_FLUSH, EXP_POLY, exp_batch
+from autonomy.belief.batch_exp import EXP32_FLUSH, EXP_FLUSH, EXP_POLY, exp32_batch, exp_batch
 
 
 def _exp(x: np.ndarray) -> np.ndarray:
@@ -49,3 +49,17 @@ def test_only_the_first_n_are_touched():
     x = np.array([0.0, 1.0, 2.0])
     exp_batch(x, 2)
     assert x[2] == 2.0 and x[0] == 1.0
+
+
+def test_float32_exp_within_two_ulp_flushes_and_overflows():
+    rng = np.random.default_rng(1)
+    x = np.concatenate([np.linspace(EXP32_FLUSH + 1e-3, 88.7, 1_000_001), rng.uniform(-20.0, 0.0, 100_000),
+                        rng.uniform(-1e-4, 1e-4, 1000), [0.0, 1.0, -1.0]]).astype(np.float32)
+    got = x.copy()
+    exp32_batch(got, got.size)
+    ref = np.exp(x.astype(np.float64))
+    assert got.dtype == np.float32
+    assert np.max(np.abs(got / ref - 1)) <= 2 * np.finfo(np.float32).eps / 2  # 2 ulp of 2^-24: 1.2e-7
+    edge = np.array([EXP32_FLUSH, -87.0, -1e30, -np.inf, np.nan, 88.8, 1e30, np.inf], dtype=np.float32)
+    exp32_batch(edge, edge.size)
+    assert np.array_equal(edge[:5], np.zeros(5)) and np.all(np.isposinf(edge[5:]))

@@ -10,13 +10,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from autonomy.belief.gaussian_plume import (
+    C_ASW,
+    C_GQ,
+    C_KZ,
+    C_PF,
+    G_A,
+    G_EXP_E,
+    G_INV_A,
     K_THICK_C,
     K_THIN_C,
     PlumeKernel,
     concentration,
     concentration_reference,
     geometry_tables,
-    plume_dense,
+    plume_dense32,
     plume_evaluate,
     plume_prepare,
     plume_select,
@@ -172,14 +179,14 @@ def test_kernel_matches_reference_anywhere(depth, z_frac, h_frac, u, u_d, a, c, 
 
 
 @pytest.mark.parametrize(("depth", "z", "h"), GEOMETRIES)
-def test_dense_kernel_is_the_selected_kernel_bit_for_bit(depth, z, h):
+def test_dense_float32_kernel_is_the_selected_kernel_to_float32_precision(depth, z, h):
     n = 3000
     kernel = PlumeKernel(n, flow_speed_mps=1.3, flow_direction_rad=math.pi, water_depth_m=depth, sensor_depth_m=z,
                          source_depth_m=h)
     theta = prior_sample(n, seed=2)
     theta[::2, 4] = 2e-4  # slow vertical mixing: thin plumes far downstream, in every geometry
     kernel.set_particles(np.ascontiguousarray(theta.T))
-    dense, scratch = np.empty(n), np.empty((2, n))
+    dense = np.empty(n)
     kinds = set()
     for x, y in [(60.0, 0.0), (100.0, 5.0), (140.0, -3.0), (199.0, 14.0)]:
         for lin, quad, threshold in [(0.0, 0.0, -1.0), (0.05, 0.005, 1e-12)]:
@@ -192,7 +199,18 @@ def test_dense_kernel_is_the_selected_kernel_bit_for_bit(depth, z, h):
             selected = np.zeros(n)
             selected[kernel.thin_i[:n_thin]] = kernel.pack[K_THIN_C, :n_thin]
             selected[kernel.thick_i[:n_thick]] = kernel.pack[K_THICK_C, :n_thick]
-            plume_dense(kernel.k, kernel.geo, kernel.img_d2, kernel.coef, lin, quad, threshold, scratch[0],
-                        scratch[1], dense)
-            assert np.array_equal(dense, selected)
+            plume_dense32(kernel.k32, kernel.geo, kernel.img_d2, kernel.coef, lin, quad, threshold, kernel.scratch32,
+                          dense)
+            assert np.all(dense[selected == 0] == 0)  # the same selection (float32 flushes below ~1e-38 too)
+            # float32 (ulp 6e-8): a thin plume's images are exps of exponents X = kz d^2 / a, whose rounding
+            # costs up to 2 X ulp; a thick plume's series sums powers up to q^100 (100 ulp of q) that cancel where
+            # sensor and source are far apart in depth, so its error is relative to the sum of its terms
+            k, geo = kernel.k, kernel.geo
+            x_first = k[C_KZ] * geo[G_INV_A] * kernel.img_d2[1 if kernel.img_d2[0] == 0 else 0]
+            q = np.exp(-k[C_GQ] * np.maximum(geo[G_A], 0.0))
+            terms = 1.0 + sum(abs(c) * q ** ((j + 1) ** 2) for j, c in enumerate(kernel.coef))
+            bound = np.where(geo[G_A] > k[C_ASW], 2e-5 * k[C_PF] * np.sqrt(geo[G_INV_A]) * geo[G_EXP_E] * terms,
+                             (2e-6 + 2.0**-22 * x_first) * selected)
+            err = np.abs(dense - selected)
+            assert np.all(err <= bound + 1e-30)
     assert kinds == {"thin", "thick", "unseen"}

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from autonomy.belief import ParticleBelief, concentration, concentration_reference, estimate_mean, uncertainty_m
-from autonomy.belief.particle_filter import DENSE_FRACTION, jitter_scales, resample
+from autonomy.belief.gaussian_plume import PlumeKernel
+from autonomy.belief.particle_filter import DENSE_FRACTION, jitter_scales, resample, systematic_parents
 from autonomy.config import SearchParams
 from tests.support.transects import zigzag
 
@@ -18,6 +19,11 @@ SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 GEO = dict(water_depth_m=3.0, sensor_depth_m=0.5, source_depth_m=0.5)
 FLOW = dict(flow_speed_mps=1.0, flow_direction_rad=math.pi)
 NEVER_RESAMPLE = replace(SEARCH, resample_ess_fraction=1e-9)
+FLOAT32_WEIGHTS_RTOL = 5e-4
+"""Normalised weights against the float64 numpy oracle in the reference test: the dense updates' float32
+model errs by a few 1e-7 of C, which moves a log-weight by that much of its gain; measured at most 1.5e-4
+(for weights down to 1e-250 of the largest, whose log-weights have moved by hundreds), 2e-5 for the
+weights above 1e-12 of the largest."""
 
 
 def plume_readings(path: np.ndarray, truth: np.ndarray, noise_gpm3: float, seed: int) -> np.ndarray:
@@ -53,12 +59,13 @@ def test_update_kernel_matches_numpy_reference(likelihood):
         seen.append(b.n_seen_last / b.n_particles)
         ref = np.exp(log_w - log_w.max())
         ref /= ref.sum()
-        # weights below exp(-600) of the largest are stored as 0
-        np.testing.assert_allclose(b.weights, ref, rtol=1e-9, atol=1e-250)
+        # weights below exp(-600) of the largest are stored as 0; the dense updates' model is float32 (a few
+        # 1e-7 of C, see test_gaussian_plume), the sparse ones' float64 (1e-9)
+        np.testing.assert_allclose(b.weights, ref, rtol=FLOAT32_WEIGHTS_RTOL, atol=1e-250)
         in_play.append(np.count_nonzero(ref > 1e-12))
         # the MAP score is the accumulated log-likelihood, up to one constant for all particles
         diff = (b.log_likelihoods - log_w)[ref > 1e-12]
-        assert np.ptp(diff) <= 1e-9 * max(1.0, np.abs(log_w).max())
+        assert np.ptp(diff) <= FLOAT32_WEIGHTS_RTOL * max(1.0, np.abs(log_w).max())
     assert b.n_resamples == 0
     assert min(in_play[:-1]) > 100  # many particles in play: the comparison means something
     assert min(seen) < DENSE_FRACTION < max(seen)  # both the sparse and the dense update ran
@@ -265,3 +272,37 @@ def test_predict_one_is_predict_and_the_cloud_is_read_only():
     for view in b.cloud:
         with pytest.raises(ValueError):
             view[0] = 1.0
+
+
+def test_float32_model_keeps_the_float64_weights_and_resampling_decisions():
+    """800 readings through a Q = 100 plume, most of them dense (float32 model) updates, against float64
+    log-likelihoods from the selected kernel (itself the numpy oracle to 1e-9): the normalised weights,
+    the resampling decision (ESS below half N) at every reading and the systematic-resampling parents."""
+    truth = np.array([140.0, 2.0, 100.0, 0.05, 0.02])
+    path = zigzag()
+    readings = plume_readings(path, truth, 0.1, seed=1)
+    b = ParticleBelief(NEVER_RESAMPLE, rng=np.random.default_rng(0), **GEO)
+    oracle = PlumeKernel(b.n_particles, **FLOW, **GEO)
+    oracle.set_particles(np.ascontiguousarray(b.particles.T))
+    c, log_w = np.empty(b.n_particles), np.zeros(b.n_particles)
+    parents, parents_ref = np.empty(b.n_particles, np.int64), np.empty(b.n_particles, np.int64)
+    worst_w, worst_parents, n_dense, n_decisions = 0.0, 0, 0, 0
+    for (x, y), z in zip(path, readings, strict=True):
+        oracle.evaluate(x, y, c)
+        log_w -= (z - c) ** 2 / (2 * SEARCH.sigma_m_gpm3**2)
+        b.update(x, y, z)
+        n_dense += b.n_seen_last > DENSE_FRACTION * b.n_particles
+        ref = np.exp(log_w - log_w.max())
+        ref /= ref.sum()
+        live = ref > 1e-12 * ref.max()
+        worst_w = max(worst_w, float(np.max(np.abs(b.weights[live] / ref[live] - 1))))
+        resample_ref = 1.0 / np.sum(ref**2) < 0.5 * b.n_particles
+        assert (b.ess < 0.5 * b.n_particles) == resample_ref
+        if resample_ref:
+            n_decisions += 1
+            systematic_parents(b.weights, 0.5, parents)
+            systematic_parents(ref, 0.5, parents_ref)
+            worst_parents = max(worst_parents, int(np.count_nonzero(parents != parents_ref)))
+    assert n_dense > 100 and n_decisions > 100
+    assert worst_w < 1e-4  # measured 9e-6
+    assert worst_parents <= 5  # of 5000; measured 1
