@@ -17,8 +17,10 @@ common to all particles:
 Weights live as log-weights. One update adds to each log-weight its log-likelihood relative to
 that of a particle predicting ``C = 0``, so particles that cannot see the reading (upstream of the
 agent, or far crosswind) get exactly 0 and are skipped: a cheap upper bound of C rules out every
-particle whose change would be below ``DELTA_SKIP``. The linear weights ``exp(logw - shift)`` are
-refreshed only where a log-weight changed (or, when most particles see the reading, all at once in a
+particle whose change would be below ``DELTA_SKIP``. The model is float64 for the selected particles
+one by one and, when most particles see the reading, float32 in one dense pass (``plume_dense32``: C
+to a few 1e-7, half the time); gains and log-weights are float64. The linear weights ``exp(logw - shift)``
+are refreshed only where a log-weight changed (or, when most particles see the reading, all at once in a
 vectorised pass, to the same numbers), their sums kept for the normalisation and the effective sample
 size, and the cloud is re-based on its largest log-weight only when the weights drift towards overflow
 or underflow ("lazy normalisation"). When the effective sample size falls
