@@ -20,7 +20,7 @@ results below ``exp(EXP_FLUSH) ~ 3e-261`` are returned as exactly 0 (no subnorma
 arithmetic is slow), ``x > 709.78`` gives ``inf`` and NaN gives 0. :func:`exp_batch` applies it to an
 array in place. :func:`exp32_inline` is the same construction in float32 (degree 6, 8 lanes per AVX2
 instruction, within 2 float32 ulp, flushed to 0 below ``exp(EXP32_FLUSH)``), for the plume model's dense
-pass (:func:`autonomy.belief.gaussian_plume.plume_dense32`).
+pass (:func:`autonomy.belief.dense32.plume_dense32`).
 """
 
 from __future__ import annotations

@@ -42,6 +42,7 @@ import numpy as np
 from numba import njit
 
 from autonomy.belief.batch_exp import exp_batch, exp_inline
+from autonomy.belief.dense32 import plume_dense32
 from autonomy.belief.gaussian_plume import (
     D_Y,
     D_Z,
@@ -50,7 +51,6 @@ from autonomy.belief.gaussian_plume import (
     K_THIN_C,
     PlumeKernel,
     as_theta,
-    plume_dense32,
     plume_evaluate,
     plume_prepare,
     plume_select,

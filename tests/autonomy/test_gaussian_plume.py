@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from autonomy.belief.dense32 import plume_dense32
 from autonomy.belief.gaussian_plume import (
     C_ASW,
     C_GQ,
@@ -23,7 +24,6 @@ from autonomy.belief.gaussian_plume import (
     concentration,
     concentration_reference,
     geometry_tables,
-    plume_dense32,
     plume_evaluate,
     plume_prepare,
     plume_select,
