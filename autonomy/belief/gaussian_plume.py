@@ -25,9 +25,9 @@ loops vectorise, with :func:`autonomy.belief.batch_exp.exp_inline` for every ``e
 crosswind term for every particle, then one more per thick plume (``q``, then the 15-term series in 30
 multiply-adds) and ``len(img_d2)`` (2-4, one fewer when sensor and source are at the same depth) per
 thin one. :func:`plume_select` + :func:`plume_evaluate` pay this for the selected particles only;
-:func:`plume_dense`, for updates that most particles see, evaluates both branches for every particle
-without gathers (the first exp shared: ``q`` or the first image), to the same numbers bit for bit. The
-numpy reference :func:`concentration_reference` sums the images by brute force and is the oracle.
+``dense32.plume_dense32``, for updates that most particles see, evaluates both branches for every
+particle without gathers and in float32 (``exp(-E)`` from the float64 pass), to a relative error of a few
+1e-7. The numpy reference :func:`concentration_reference` sums the images by brute force and is the oracle.
 
 numba caches each kernel with its own file only: after editing this module or ``batch_exp`` (whose
 ``exp_inline`` is inlined into the callers), delete the ``*.nbi`` and ``*.nbc`` files in ``__pycache__``
@@ -173,6 +173,9 @@ N_GEO = 5
 # Rows of PlumeKernel.pack, written by plume_select for the selected particles only.
 K_THIN_E, K_THIN_EX, K_THIN_KZA, K_THIN_C, K_THICK_Q, K_THICK_C = range(6)
 N_PACK = 6
+# Rows of PlumeKernel.scratch32 (float32), written by plume_dense32.
+S32_INV_A, S32_A, S32_EXP_E, S32_V, S32_ACC = range(5)
+N_SCRATCH32 = 5
 
 
 class PlumeKernel:
@@ -192,15 +195,23 @@ class PlumeKernel:
         self.pack = np.empty((N_PACK, n))
         self.thin_i = np.empty(n, dtype=np.int64)
         self.thick_i = np.empty(n, dtype=np.int64)
+        self.k32 = np.empty((N_CONSTANTS, n), dtype=np.float32)
+        self.scratch32 = np.empty((N_SCRATCH32, n), dtype=np.float32)
 
     def set_particles(self, theta_t: np.ndarray) -> None:
         """Recompute the per-particle constants from ``theta_t`` (5, n)."""
         particle_constants(theta_t, self.flow_speed_mps, self.water_depth_m, self.k)
+        self.k32[:] = self.k
 
     def evaluate(self, x_m: float, y_m: float, out: np.ndarray) -> None:
         """``out`` = C of every particle at ``(x_m, y_m)``."""
         _concentration_all(x_m, y_m, self.cos_d, self.sin_d, self.k, self.img_d2, self.coef, self.geo, self.pack,
                            self.thin_i, self.thick_i, out)
+
+    def evaluate_theta(self, x_m: float, y_m: float, theta_t: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`set_particles` ``(theta_t)`` then :meth:`evaluate`, in one call (the same numbers)."""
+        _concentration_theta(x_m, y_m, theta_t, self.flow_speed_mps, self.water_depth_m, self.cos_d, self.sin_d,
+                             self.k, self.img_d2, self.coef, self.geo, self.pack, self.thin_i, self.thick_i, out)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -290,41 +301,6 @@ def plume_evaluate(n_thin: int, n_thick: int, thin_i: np.ndarray, thick_i: np.nd
         thick_c[t] *= series(thick_q[t], c)
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def plume_dense(k: np.ndarray, geo: np.ndarray, img_d2: np.ndarray, coef: np.ndarray, lin: float, quad: float,
-                threshold: float, v: np.ndarray, acc: np.ndarray, out: np.ndarray) -> None:
-    """Dense twin of :func:`plume_select` + :func:`plume_evaluate`: ``out[i]`` = C of particle ``i`` if
-    :func:`plume_select` would select it (the same number, bit for bit), else 0, for every particle at
-    once: no gathers, every loop vectorised (cheaper when most particles are selected). Each particle
-    pays ``max(1, len(img_d2) - [img_d2[0] == 0])`` exps: the first is ``q`` for a thick plume and the
-    first image for a thin one. ``v``, ``acc``: scratch of length N (a single loop with both the exps
-    and the series would need more registers than there are)."""
-    kz, pimg, pf, gq, asw = k[C_KZ], k[C_PIMG], k[C_PF], k[C_GQ], k[C_ASW]
-    a, inv_a, e, ex, ub = geo[G_A], geo[G_INV_A], geo[G_E], geo[G_EXP_E], geo[G_BOUND]
-    n = a.shape[0]
-    s0 = 1 if img_d2[0] == 0.0 else 0
-    d2_first = img_d2[s0] if s0 < img_d2.shape[0] else math.inf  # exp(-inf) = 0: adds nothing
-    for i in range(n):
-        kza = kz[i] * inv_a[i]
-        thin_arg = -e[i] - kza * d2_first
-        vi = exp_inline(-gq[i] * a[i] if a[i] > asw[i] else thin_arg)
-        v[i] = vi
-        acc[i] = (ex[i] if s0 == 1 else 0.0) + vi
-    for s in range(s0 + 1, img_d2.shape[0]):
-        d2 = img_d2[s]
-        for i in range(n):
-            kza = kz[i] * inv_a[i]
-            acc[i] += exp_inline(-e[i] - kza * d2)
-    cf = series_coefficients(coef)
-    for i in range(n):
-        thick = a[i] > asw[i]
-        keep = (a[i] > 0.0) & (ub[i] * (lin + quad * ub[i]) > threshold)
-        # a thin plume's v may be anywhere in [0, 1]: the series of 0 keeps its products off subnormals
-        c_thick = pf[i] * math.sqrt(inv_a[i]) * ex[i] * series(v[i] if thick else 0.0, cf)
-        c_thin = pimg[i] * inv_a[i] * acc[i]
-        out[i] = (c_thick if thick else c_thin) if keep else 0.0
-
-
 @njit(cache=True, error_model="numpy", inline="always")
 def series_coefficients(coef: np.ndarray) -> tuple:
     """``coef`` as a tuple, to be taken before a loop calling :func:`series`: values in registers,
@@ -387,6 +363,15 @@ def _concentration_all(x: float, y: float, cos_d: float, sin_d: float, k: np.nda
         out[thick_i[t]] = pack[K_THICK_C, t]
 
 
+@njit(cache=True, error_model="numpy")
+def _concentration_theta(x: float, y: float, theta_t: np.ndarray, flow_speed_mps: float, water_depth_m: float,
+                         cos_d: float, sin_d: float, k: np.ndarray, img_d2: np.ndarray, coef: np.ndarray,
+                         geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray, thick_i: np.ndarray,
+                         out: np.ndarray) -> None:
+    particle_constants(theta_t, flow_speed_mps, water_depth_m, k)
+    _concentration_all(x, y, cos_d, sin_d, k, img_d2, coef, geo, pack, thin_i, thick_i, out)
+
+
 def concentration(x_m: float, y_m: float, theta: np.ndarray, *, flow_speed_mps: float, flow_direction_rad: float,
                   water_depth_m: float, sensor_depth_m: float, source_depth_m: float) -> np.ndarray:
     """Concentration (g/m^3) at the sensor at ``(x_m, y_m)`` for each row ``[x_s, y_s, Q, D_y, D_z]`` of
@@ -394,7 +379,6 @@ def concentration(x_m: float, y_m: float, theta: np.ndarray, *, flow_speed_mps: 
     th = as_theta(theta)
     kernel = PlumeKernel(th.shape[0], flow_speed_mps=flow_speed_mps, flow_direction_rad=flow_direction_rad,
                          water_depth_m=water_depth_m, sensor_depth_m=sensor_depth_m, source_depth_m=source_depth_m)
-    kernel.set_particles(np.ascontiguousarray(th.T))
     out = np.empty(th.shape[0])
-    kernel.evaluate(float(x_m), float(y_m), out)
+    kernel.evaluate_theta(float(x_m), float(y_m), np.ascontiguousarray(th.T), out)
     return out
