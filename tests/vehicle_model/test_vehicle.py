@@ -203,6 +203,7 @@ def test_routes_planned_by_the_autonomy_never_trip_the_fence(current, goal, in_z
         ap.step(0.05)
         s = ap.status()
         closest = min(closest, math.hypot(s.x_m - CIRCLE.x_m, s.y_m - CIRCLE.y_m))
+        vehicle.follow()  # what the search runner does every tick
         if vehicle.goal_reached():
             break
     assert vehicle.goal_reached() and vehicle.reached_zone == in_zone
