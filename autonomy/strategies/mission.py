@@ -96,7 +96,7 @@ class Mission:
         if self.status is not MissionStatus.RUNNING:
             return self.status
         t0 = self.cpu_clock()
-        self.tree.tick()
+        self._tick_tree()
         self.helm.end_tick()
         self.compute_s += self.cpu_clock() - t0
         self.ticks += 1
@@ -109,6 +109,17 @@ class Mission:
                                               f"({self.tree.root.tip().name} failed)")
             self._finish(MissionStatus.FAILED)
         return self.status
+
+    def _tick_tree(self) -> None:
+        """One tick of the tree: ``BehaviourTree.tick`` when a visitor or handler is attached to it,
+        else the root's tick alone (``BehaviourTree.tick`` walks the whole tree again afterwards for
+        the visitors, a third of a bare tick)."""
+        tree = self.tree
+        if tree.visitors or tree.pre_tick_handlers or tree.post_tick_handlers:
+            tree.tick()
+            return
+        tree.root.tick_once()
+        tree.count += 1
 
     @property
     def declared_source_m(self) -> tuple[float, float] | None:
