@@ -30,7 +30,6 @@ import types
 from typing import Any
 
 import numpy as np
-import py_trees
 
 from autonomy.belief.particle_filter import ParticleBelief
 from autonomy.config import SearchParams, StrategyParams
@@ -63,13 +62,14 @@ class TimedBelief:
 
 
 def make_legacy(mission: Mission) -> None:
-    """The old path on one mission: py_trees' own leaf tick and stop, blackboard through the py_trees
-    clients, BehaviourTree.tick."""
+    """The old path on one mission: py_trees' own tick and stop on every node, the blackboard through
+    the py_trees clients, BehaviourTree.tick."""
     for node in mission.tree.root.iterate():
+        library = next(cls for cls in type(node).__mro__ if cls.__module__.startswith("py_trees."))
+        node.tick = types.MethodType(library.tick, node)
+        node.stop = types.MethodType(library.stop, node)
         if isinstance(node, OslBehaviour):
             node.bb = node.client
-            node.tick = types.MethodType(py_trees.behaviour.Behaviour.tick, node)
-            node.stop = types.MethodType(py_trees.behaviour.Behaviour.stop, node)
     mission._tick_tree = mission.tree.tick
 
 

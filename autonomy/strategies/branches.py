@@ -6,6 +6,7 @@ from __future__ import annotations
 import py_trees
 
 from autonomy.config import SearchParams, StrategyParams
+from autonomy.strategies import composites
 from autonomy.strategies.leaves.decide import NoDecisionDue
 from autonomy.strategies.leaves.declare import (
     ApproachEstimate,
@@ -26,26 +27,26 @@ def declaration_branch(search: SearchParams, params: StrategyParams, namespace: 
     """? Source Declaration: declare once the ellipse is flown; start the ellipse when U_t < theta_1 near
     the estimate; with ``approach``, go to the estimate when U_t < theta_1 away from it."""
     children = [
-        py_trees.composites.Sequence("Declare", memory=False, children=[
+        composites.Sequence("Declare", memory=False, children=[
             EllipseFlown(namespace=namespace), DeclareSource(namespace=namespace)]),
-        py_trees.composites.Sequence("Refine", memory=False, children=[
+        composites.Sequence("Refine", memory=False, children=[
             DeclarationConditions(search, namespace=namespace),
             DeclarationEllipse(search, params, namespace=namespace)]),
     ]
     if approach:
-        children.append(py_trees.composites.Sequence("Approach", memory=False, children=[
+        children.append(composites.Sequence("Approach", memory=False, children=[
             BeliefConverged(search, namespace=namespace), ApproachEstimate(search, params, namespace=namespace)]))
-    return py_trees.composites.Selector("Source Declaration", memory=False, children=children)
+    return composites.Selector("Source Declaration", memory=False, children=children)
 
 
 def recovery_branch(search: SearchParams, params: StrategyParams, namespace: str) -> py_trees.behaviour.Behaviour:
-    return py_trees.composites.Sequence("Memory Recovery", memory=False, children=[
+    return composites.Sequence("Memory Recovery", memory=False, children=[
         RecoveryConditions(search, namespace=namespace), ReturnToContact(search, params, namespace=namespace)])
 
 
 def plume_search_branch(search: SearchParams, params: StrategyParams, namespace: str) -> py_trees.behaviour.Behaviour:
     """→ Initial Plume Search: sense, and zig-zag upflow until the first detection."""
-    return py_trees.composites.Sequence("Initial Plume Search", memory=False, children=[
+    return composites.Sequence("Initial Plume Search", memory=False, children=[
         Sensing(params, namespace=namespace),
         EvaluatingOdourState(search, contact_hold_s=params.contact_hold_s, namespace=namespace),
         PlumeNotFound(namespace=namespace), ZigZagUpflow(search, params, namespace=namespace)])
@@ -57,9 +58,9 @@ def reactive_branch(name: str, search: SearchParams, params: StrategyParams, del
     the deliberative branch when a decision is due) and Moving, all ticked every tick in that order, so
     a decision taken on a reading moves the boat in the same tick. Succeeds once the source is declared."""
     moving = Moving(namespace=namespace)
-    triggers = py_trees.composites.Selector("Trigger Conditions", memory=False, children=[
+    triggers = composites.Selector("Trigger Conditions", memory=False, children=[
         NoDecisionDue(on_onset=on_onset, on_loss=on_loss, namespace=namespace), deliberative])
-    return py_trees.composites.Parallel(
+    return composites.Parallel(
         name, policy=py_trees.common.ParallelPolicy.SuccessOnSelected([moving], synchronise=False),
         children=[Sensing(params, namespace=namespace),
                   EvaluatingOdourState(search, contact_hold_s=params.contact_hold_s, namespace=namespace),

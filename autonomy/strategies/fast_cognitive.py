@@ -12,7 +12,7 @@ import math
 import py_trees
 
 from autonomy.config import SearchParams, StrategyParams
-from autonomy.strategies import moves
+from autonomy.strategies import composites, moves
 from autonomy.strategies.branches import declaration_branch, plume_search_branch, reactive_branch, recovery_branch
 from autonomy.strategies.leaves.decide import Decide, DeriveParameters, next_crossflow_sign
 from autonomy.strategies.records import Behaviour
@@ -48,13 +48,13 @@ class FastCognitiveVector(Decide):
 
 
 def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py_trees.behaviour.Behaviour:
-    deliberative = py_trees.composites.Sequence("Deliberative", memory=False, children=[
+    deliberative = composites.Sequence("Deliberative", memory=False, children=[
         DeriveParameters(namespace=namespace),
-        py_trees.composites.Selector("Behaviour Selection", memory=False, children=[
+        composites.Selector("Behaviour Selection", memory=False, children=[
             declaration_branch(search, params, namespace, approach=True), recovery_branch(search, params, namespace),
             FastCognitiveVector(search, params, namespace=namespace)]),
     ])
-    return py_trees.composites.Selector("Fast-Cognitive", memory=False, children=[
+    return composites.Selector("Fast-Cognitive", memory=False, children=[
         plume_search_branch(search, params, namespace),
         reactive_branch("Fast-Cognitive OSL", search, params, deliberative, on_onset=False, on_loss=False,
                         namespace=namespace),

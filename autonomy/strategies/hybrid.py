@@ -25,7 +25,7 @@ import math
 import py_trees
 
 from autonomy.config import SearchParams, StrategyParams
-from autonomy.strategies import moves
+from autonomy.strategies import composites, moves
 from autonomy.strategies.branches import declaration_branch, plume_search_branch, reactive_branch, recovery_branch
 from autonomy.strategies.leaves.decide import Decide, DeriveParameters, next_crossflow_sign
 from autonomy.strategies.leaves.perceive import OdourDetected
@@ -97,18 +97,18 @@ class CrossflowVector(Decide):
 
 
 def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py_trees.behaviour.Behaviour:
-    switch = py_trees.composites.Selector("Detection Switch", memory=False, children=[
-        py_trees.composites.Sequence("Source-Directed", memory=False, children=[
+    switch = composites.Selector("Detection Switch", memory=False, children=[
+        composites.Sequence("Source-Directed", memory=False, children=[
             OdourDetected(namespace=namespace), SourceDirectedVector(search, params, namespace=namespace)]),
         CrossflowVector(search, params, namespace=namespace),
     ])
-    deliberative = py_trees.composites.Sequence("Deliberative", memory=False, children=[
+    deliberative = composites.Sequence("Deliberative", memory=False, children=[
         DeriveParameters(namespace=namespace),
-        py_trees.composites.Selector("Behaviour Selection", memory=False, children=[
+        composites.Selector("Behaviour Selection", memory=False, children=[
             declaration_branch(search, params, namespace, approach=True), recovery_branch(search, params, namespace),
             switch]),
     ])
-    return py_trees.composites.Selector("Hybrid Fast-Cognitive", memory=False, children=[
+    return composites.Selector("Hybrid Fast-Cognitive", memory=False, children=[
         plume_search_branch(search, params, namespace),
         reactive_branch("Hybrid OSL", search, params, deliberative, on_onset=True, on_loss=True,
                         namespace=namespace),

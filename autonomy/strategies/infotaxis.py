@@ -23,7 +23,7 @@ import py_trees
 from numba import njit
 
 from autonomy.config import SearchParams, StrategyParams
-from autonomy.strategies import moves
+from autonomy.strategies import composites, moves
 from autonomy.strategies.branches import declaration_branch, plume_search_branch, reactive_branch
 from autonomy.strategies.leaves.decide import Decide, DeriveParameters
 from autonomy.strategies.records import Behaviour
@@ -132,12 +132,12 @@ class InfotaxisStep(Decide):
 
 
 def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py_trees.behaviour.Behaviour:
-    deliberative = py_trees.composites.Sequence("Deliberative", memory=False, children=[
+    deliberative = composites.Sequence("Deliberative", memory=False, children=[
         DeriveParameters(namespace=namespace),
-        py_trees.composites.Selector("Behaviour Selection", memory=False, children=[
+        composites.Selector("Behaviour Selection", memory=False, children=[
             declaration_branch(search, params, namespace), InfotaxisStep(search, params, namespace=namespace)]),
     ])
-    return py_trees.composites.Selector("Infotaxis", memory=False, children=[
+    return composites.Selector("Infotaxis", memory=False, children=[
         plume_search_branch(search, params, namespace),
         reactive_branch("Infotaxis OSL", search, params, deliberative, on_onset=False, on_loss=False,
                         namespace=namespace),

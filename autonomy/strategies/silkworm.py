@@ -12,7 +12,7 @@ import math
 import py_trees
 
 from autonomy.config import SearchParams, StrategyParams
-from autonomy.strategies import moves
+from autonomy.strategies import composites, moves
 from autonomy.strategies.branches import plume_search_branch, reactive_branch
 from autonomy.strategies.leaves.base import Condition
 from autonomy.strategies.leaves.decide import Decide
@@ -92,14 +92,14 @@ class SpiralLeg(Decide):
 
 
 def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py_trees.behaviour.Behaviour:
-    behaviours = py_trees.composites.Selector("Moth Behaviours", memory=False, children=[
-        py_trees.composites.Sequence("Surge", memory=False, children=[
+    behaviours = composites.Selector("Moth Behaviours", memory=False, children=[
+        composites.Sequence("Surge", memory=False, children=[
             OdourDetected(namespace=namespace), SurgeUpflow(search, params, namespace=namespace)]),
-        py_trees.composites.Sequence("Cast", memory=False, children=[
+        composites.Sequence("Cast", memory=False, children=[
             CastsLeft(params, namespace=namespace), CastCrossflow(search, params, namespace=namespace)]),
         SpiralLeg(search, params, namespace=namespace),
     ])
-    return py_trees.composites.Selector("Silkworm-Moth", memory=False, children=[
+    return composites.Selector("Silkworm-Moth", memory=False, children=[
         plume_search_branch(search, params, namespace),
         reactive_branch("Silkworm-Moth OSL", search, params, behaviours, on_onset=True, on_loss=False,
                         namespace=namespace),

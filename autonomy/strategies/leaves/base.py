@@ -84,8 +84,8 @@ class OslBehaviour(py_trees.behaviour.Behaviour):
     def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
         """py_trees' ``Behaviour.tick`` (initialise when not running, update, stop on a terminal
         status, yield self) without the debug messages it formats on every tick whatever the log
-        level, and the list of statuses it builds to check the update's; py_trees' own while its
-        log level is DEBUG."""
+        level; an update that returns no Status raises TypeError (py_trees logs it and goes on
+        INVALID). py_trees' own tick while its log level is DEBUG."""
         if py_trees.logging.level is py_trees.logging.Level.DEBUG:
             yield from super().tick()
             return

@@ -18,6 +18,7 @@ class Moving(OslBehaviour):
     def __init__(self, *, namespace: str = NAMESPACE) -> None:
         super().__init__("Moving", namespace=namespace)
         self.plan_id: int | None = None
+        self._shown: tuple[int, int] | None = None  # (decision, waypoint index) the feedback message shows
 
     def initialise(self) -> None:
         self.plan_id = None
@@ -25,11 +26,11 @@ class Moving(OslBehaviour):
     def update(self) -> Status:
         if self.bb.get("state/declared") is not None:
             self.helm.cancel()
-            self.feedback_message = "source declared"
+            self.feedback_message, self._shown = "source declared", None
             return Status.SUCCESS
         plan: Plan | None = self.bb.get("plan")
         if plan is None:
-            self.feedback_message = "no plan"
+            self.feedback_message, self._shown = "no plan", None
             return Status.RUNNING
         index = self.bb.get("plan_waypoint")
         if plan.decision != self.plan_id:
@@ -39,7 +40,9 @@ class Moving(OslBehaviour):
         self.bb.set("plan_waypoint", index)
         goal = plan.waypoints_m[index]
         self.helm.goto(goal)
-        self.feedback_message = f"{plan.behaviour} to ({goal[0]:.1f}, {goal[1]:.1f})"
+        if self._shown != (plan.decision, index):  # format the message once per goal
+            self._shown = (plan.decision, index)
+            self.feedback_message = f"{plan.behaviour} to ({goal[0]:.1f}, {goal[1]:.1f})"
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:

@@ -28,6 +28,7 @@ class Sensing(OslBehaviour):
         self.timeout_s = params.sensor_timeout_s
         self.belief: Any = None
         self.sensor: ConductivitySensor
+        self._shown: Sample | None = None  # the sample the feedback message shows (formatted once)
 
     def setup(self, **kwargs: Any) -> None:
         super().setup(**kwargs)
@@ -48,7 +49,11 @@ class Sensing(OslBehaviour):
             self.bb.set("state/failure", f"no new conductivity sample for {now - since:.1f} s "
                                          f"(sensor_timeout_s = {self.timeout_s:g})")
             return Status.FAILURE
-        self.feedback_message = "no sample yet" if last is None else f"c = {last.concentration_gpm3:.3g} g/m^3"
+        if last is None:
+            self.feedback_message = "no sample yet"
+        elif last is not self._shown:
+            self.feedback_message = f"c = {last.concentration_gpm3:.3g} g/m^3"
+            self._shown = last
         return Status.SUCCESS
 
 
