@@ -21,8 +21,7 @@ from py_trees.common import ParallelPolicy, Status
 INVALID, RUNNING, SUCCESS, FAILURE = Status.INVALID, Status.RUNNING, Status.SUCCESS, Status.FAILURE
 
 
-def _debug() -> bool:
-    return py_trees.logging.level is py_trees.logging.Level.DEBUG
+DEBUG = py_trees.logging.Level.DEBUG  # at py_trees' log level DEBUG the tree ticks with py_trees' own code
 
 
 def _stop_composite(node: py_trees.composites.Composite, new_status: Status) -> None:
@@ -42,7 +41,7 @@ class Selector(py_trees.composites.Selector):
     succeeds ahead of the one that did before interrupts (stops) every child after it."""
 
     def tick(self) -> Iterator[Behaviour]:
-        if self.memory or not self.children or _debug():
+        if self.memory or not self.children or py_trees.logging.level is DEBUG:
             yield from super().tick()
             return
         children = self.children
@@ -75,7 +74,7 @@ class Selector(py_trees.composites.Selector):
         yield self
 
     def stop(self, new_status: Status = INVALID) -> None:
-        if _debug():
+        if py_trees.logging.level is DEBUG:
             super().stop(new_status)
         else:
             _stop_composite(self, new_status)
@@ -86,7 +85,7 @@ class Sequence(py_trees.composites.Sequence):
     the tick and stops the children after it."""
 
     def tick(self) -> Iterator[Behaviour]:
-        if self.memory or not self.children or _debug():
+        if self.memory or not self.children or py_trees.logging.level is DEBUG:
             yield from super().tick()
             return
         children = self.children
@@ -117,7 +116,7 @@ class Sequence(py_trees.composites.Sequence):
         yield self
 
     def stop(self, new_status: Status = INVALID) -> None:
-        if _debug():
+        if py_trees.logging.level is DEBUG:
             super().stop(new_status)
         else:
             _stop_composite(self, new_status)
@@ -128,7 +127,7 @@ class Parallel(py_trees.composites.Parallel):
     succeeded); FAILURE if one failed, SUCCESS when the policy's children have succeeded."""
 
     def tick(self) -> Iterator[Behaviour]:
-        if not self.children or _debug():
+        if not self.children or py_trees.logging.level is DEBUG:
             yield from super().tick()
             return
         self.validate_policy_configuration()
@@ -170,7 +169,7 @@ class Parallel(py_trees.composites.Parallel):
         yield self
 
     def stop(self, new_status: Status = INVALID) -> None:
-        if _debug():
+        if py_trees.logging.level is DEBUG:
             super().stop(new_status)
             return
         for child in self.children:

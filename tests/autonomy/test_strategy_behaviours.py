@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 
+import py_trees
 import pytest
 from py_trees.common import Status
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies.branches import declaration_branch
 from autonomy.strategies.helm import Helm
-from autonomy.strategies.leaves.base import time_budget_s
+from autonomy.strategies.leaves.base import OslBehaviour, time_budget_s
 from autonomy.strategies.leaves.decide import NoDecisionDue, next_crossflow_sign
 from autonomy.strategies.leaves.declare import DeclarationConditions, DeclarationEllipse
 from autonomy.strategies.leaves.moving import Moving
@@ -34,7 +35,7 @@ def ready(node, agent, sensor=None, **extra):
 def plan(decision=0, waypoints=((10.0, 0.0),), *, detected=False, onsets=0, preemptible=True, deadline_s=1e9,
          behaviour=Behaviour.CROSSFLOW):
     return Plan(decision=decision, behaviour=behaviour, waypoints_m=waypoints, issued_s=0.0,
-                   deadline_s=deadline_s, detected=detected, onsets=onsets, preemptible=preemptible)
+                deadline_s=deadline_s, detected=detected, onsets=onsets, preemptible=preemptible)
 
 
 # --------------------------------------------------------------------------- helm
@@ -69,6 +70,46 @@ def test_helm_holds_at_the_end_of_a_tick_with_a_cancel_and_skips_repeated_goals(
 def test_a_behaviour_without_its_ports_is_refused():
     with pytest.raises(ValueError, match=r"Sensing .* needs setup\(sensor=...\)"):
         Sensing(PARAMS).setup(helm=Helm(KinematicAgent()))
+
+
+# --------------------------------------------------------------------------- blackboard access
+
+
+class Reader(OslBehaviour):
+    READS = ("state/contact",)
+    WRITES = ("state/onsets",)
+
+    def update(self) -> Status:
+        return Status.SUCCESS
+
+
+def test_board_reads_and_writes_the_mission_keys_with_the_clients_access_rules():
+    board, node = mission_board(), Reader("reader")
+    board.set("state/contact", True)
+    assert node.bb.get("state/contact") is True
+    node.bb.set("state/onsets", 3)
+    assert board.get("state/onsets") == 3 and node.bb.get("state/onsets") == 3  # a written key can be read
+    with pytest.raises(AttributeError, match="reader.*write access.*state/contact"):
+        node.bb.set("state/contact", False)  # registered read-only
+    with pytest.raises(AttributeError, match="reader.*read/write access.*state/plan"):
+        node.bb.get("state/plan")  # not registered
+    py_trees.blackboard.Blackboard.unset(f"{NAMESPACE}/state/contact")
+    with pytest.raises(KeyError, match="/osl/state/contact.*does not yet exist"):
+        node.bb.get("state/contact")
+
+
+def test_board_goes_through_the_client_while_the_activity_stream_records():
+    board, node = mission_board(), Reader("reader")
+    board.set("state/contact", False)
+    py_trees.blackboard.Blackboard.enable_activity_stream()
+    try:
+        node.bb.get("state/contact")
+        node.bb.set("state/onsets", 1)
+        seen = [(item.client_name, item.key, item.activity_type)
+                for item in py_trees.blackboard.Blackboard.activity_stream.data]
+    finally:
+        py_trees.blackboard.Blackboard.disable_activity_stream()
+    assert ("reader", "/osl/state/contact", "READ") in seen and ("reader", "/osl/state/onsets", "WRITE") in seen
 
 
 # --------------------------------------------------------------------------- sensing
@@ -303,7 +344,7 @@ def test_zigzag_leg_is_abandoned_when_its_time_budget_is_spent():
 
 def crafted(estimate=(100.0, 0.0), u=3.0, std=(1.5, 0.5), width=1.0, far_edge=(95.0, 4.0), far_d=4.0):
     return BeliefParameters(estimate_m=estimate, uncertainty_m=u, source_std_m=std, plume_width_m=width,
-                               far_edge_m=far_edge, far_edge_distance_m=far_d)
+                            far_edge_m=far_edge, far_edge_distance_m=far_d)
 
 
 def decide_with(node, board, agent, trigger=Trigger.ARRIVAL, **extra):

@@ -22,7 +22,7 @@ GAMMA = math.radians(PARAMS.crossflow_angle_deg)
 
 def crafted(estimate=(100.0, 2.0), u=8.0, width=1.5, far_edge=(90.0, -5.0), far_d=5.0):
     return BeliefParameters(estimate_m=estimate, uncertainty_m=u, source_std_m=(2.0, 1.0), plume_width_m=width,
-                               far_edge_m=far_edge, far_edge_distance_m=far_d)
+                            far_edge_m=far_edge, far_edge_distance_m=far_d)
 
 
 def decide(node, agent, board, parameters, *, detected=False):

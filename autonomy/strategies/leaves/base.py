@@ -22,6 +22,7 @@ from py_trees.common import Access, Status
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import moves
+from autonomy.strategies.composites import DEBUG
 from autonomy.strategies.moves import Point
 from autonomy.strategies.state import NAMESPACE
 
@@ -86,7 +87,7 @@ class OslBehaviour(py_trees.behaviour.Behaviour):
         status, yield self) without the debug messages it formats on every tick whatever the log
         level; an update that returns no Status raises TypeError (py_trees logs it and goes on
         INVALID). py_trees' own tick while its log level is DEBUG."""
-        if py_trees.logging.level is py_trees.logging.Level.DEBUG:
+        if py_trees.logging.level is DEBUG:
             yield from super().tick()
             return
         if self.status is not Status.RUNNING:
@@ -102,7 +103,7 @@ class OslBehaviour(py_trees.behaviour.Behaviour):
     def stop(self, new_status: Status) -> None:
         """py_trees' ``Behaviour.stop`` (terminate, take the status, a fresh iterator) without its debug
         message; py_trees' own while its log level is DEBUG."""
-        if py_trees.logging.level is py_trees.logging.Level.DEBUG:
+        if py_trees.logging.level is DEBUG:
             super().stop(new_status)
             return
         self.terminate(new_status)
