@@ -16,7 +16,7 @@ episodes give the mission (``time.process_time``, a system call on this VM) adds
 mission reads it twice per tick to measure the paper's computation time.
 
 Target: a tick without a decision costs at most 30 us (median), so that the tree no longer dominates
-an episode (an S2 episode's plume step costs ~1 ms per reading).
+an episode (the world's step between two readings of an S2 episode costs ~2 ms of CPU here).
 Run: python -m benchmarks.tree [episodes]
 """
 
