@@ -36,7 +36,17 @@ def _stop_composite(node: py_trees.composites.Composite, new_status: Status) -> 
     node.iterator = node.tick()
 
 
-class Selector(py_trees.composites.Selector):
+class _QuietStop:
+    """Selector's and Sequence's ``stop`` (py_trees' ``Composite.stop``) without its debug message."""
+
+    def stop(self, new_status: Status = INVALID) -> None:
+        if py_trees.logging.level is DEBUG:
+            super().stop(new_status)  # type: ignore[misc]
+        else:
+            _stop_composite(self, new_status)  # type: ignore[arg-type]
+
+
+class Selector(_QuietStop, py_trees.composites.Selector):
     """py_trees' Selector: the first child that does not fail decides; a child that runs or
     succeeds ahead of the one that did before interrupts (stops) every child after it."""
 
@@ -73,14 +83,8 @@ class Selector(py_trees.composites.Selector):
         self.current_child = children[-1]
         yield self
 
-    def stop(self, new_status: Status = INVALID) -> None:
-        if py_trees.logging.level is DEBUG:
-            super().stop(new_status)
-        else:
-            _stop_composite(self, new_status)
 
-
-class Sequence(py_trees.composites.Sequence):
+class Sequence(_QuietStop, py_trees.composites.Sequence):
     """py_trees' Sequence: children in order while they succeed; a child that runs or fails ends
     the tick and stops the children after it."""
 
@@ -114,12 +118,6 @@ class Sequence(py_trees.composites.Sequence):
                 self.current_child = children[index + 1]
         self.stop(SUCCESS)
         yield self
-
-    def stop(self, new_status: Status = INVALID) -> None:
-        if py_trees.logging.level is DEBUG:
-            super().stop(new_status)
-        else:
-            _stop_composite(self, new_status)
 
 
 class Parallel(py_trees.composites.Parallel):

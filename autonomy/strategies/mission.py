@@ -112,8 +112,8 @@ class Mission:
 
     def _tick_tree(self) -> None:
         """One tick of the tree: ``BehaviourTree.tick`` when a visitor or handler is attached to it,
-        else the root's tick alone (``BehaviourTree.tick`` walks the whole tree again afterwards for
-        the visitors, a third of a bare tick)."""
+        else the root's tick alone (``BehaviourTree.tick`` walks the whole tree again afterwards, for
+        visitors)."""
         tree = self.tree
         if tree.visitors or tree.pre_tick_handlers or tree.post_tick_handlers:
             tree.tick()
