@@ -1,4 +1,4 @@
-"""Processor time of one tick of each strategy's behaviour tree, the belief's update taken out.
+"""Time of one tick of each strategy's behaviour tree (``perf_counter``), the belief's update taken out.
 
 The stream: the scripted steady-plume world of the strategy tests (``benchmarks.strategies``: Q = 200
 g/s, the agent 80 m downflow and 10 m aside, 0.5 m/s, readings at 2 Hz, N = 5000 particles), one
@@ -120,7 +120,7 @@ def clock_cost_us(clock, n: int = 2000) -> float:
 
 def main(episodes: int) -> None:
     episode("hybrid", 0, False)  # compile the belief's kernels
-    print(f"tree-only processor time per tick (belief update taken out), {episodes} scripted episodes each")
+    print(f"tree-only time per tick (perf_counter; belief update taken out), {episodes} scripted episodes each")
     print(f"{'strategy':15s} {'ticks':>6s} {'us/tick med':>11s} {'mean':>7s} {'legacy med':>10s} {'ratio':>6s} "
           f"{'decisions':>9s} {'us/dec med':>10s} {'legacy':>8s} {'same':>5s}")
     worst = 0.0
