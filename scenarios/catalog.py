@@ -25,6 +25,7 @@ from pathlib import Path
 
 from autonomy.field import SCENARIO_WORLD_TABLES, FieldConfig, parse_field
 from autonomy.tomlconfig import ConfigError, build, find_file, is_path, parse_toml, read_toml, search_path, toml_files
+from sitl.faults import Faults
 from sitl.probe import SensorSpec
 from vehicle_model.environment import Domain, FlowParams, PlumeParams, Source, spec
 
@@ -56,6 +57,7 @@ class Scenario:
     plume: PlumeParams
     sensor: SensorSpec
     start: StartPose
+    faults: Faults = field(default_factory=Faults)  # what the SITL injects (sitl.faults); default none
 
     # the field configuration's parts, by their old names
     name = property(lambda self: self.field.name)
@@ -95,7 +97,7 @@ FROM_FIELD = {("domain", "depth_m"): ("site", "water_depth_m"), ("source", "dept
               ("sensor", "baseline_uScm"): ("probe", "baseline_uScm"),
               ("sensor", "uScm_per_gpm3"): ("probe", "uScm_per_gpm3")}
 WORLD = {"domain": Domain, "source": Source, "flow": FlowParams, "plume": PlumeParams, "sensor": SensorSpec,
-         "start": StartPose}
+         "start": StartPose, "faults": Faults}
 
 
 def _world_table(name: str, table: dict, config: FieldConfig) -> dict:

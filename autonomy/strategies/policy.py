@@ -34,7 +34,7 @@ from typing import Any
 import py_trees
 
 from autonomy.config import SearchParams, StrategyParams
-from autonomy.strategies import hybrid
+from autonomy.strategies import composites, hybrid
 from autonomy.strategies.leaves.declare import DeclareSource
 from autonomy.strategies.leaves.policy import AskPolicy, Chose, ChoseLeg, PolicyLeg
 from autonomy.strategies.leaves.recover import ReturnToContact
@@ -85,19 +85,19 @@ def build(search: SearchParams, params: StrategyParams, *, namespace: str, polic
           name: str = "Policy") -> py_trees.behaviour.Behaviour:
     """The Hybrid's tree with ``policy`` where the Detection Switch is."""
     def chosen(choice: Choice, leaf: py_trees.behaviour.Behaviour) -> py_trees.behaviour.Behaviour:
-        return py_trees.composites.Sequence(f"{choice.name.replace('_', ' ').title()}", memory=False,
+        return composites.Sequence(f"{choice.name.replace('_', ' ').title()}", memory=False,
                                             children=[Chose(choice, namespace=namespace), leaf])
 
-    behaviours = py_trees.composites.Selector("Chosen Behaviour", memory=False, children=[
+    behaviours = composites.Selector("Chosen Behaviour", memory=False, children=[
         chosen(Choice.SOURCE_DIRECTED, hybrid.SourceDirectedVector(search, params, namespace=namespace)),
         chosen(Choice.CROSSFLOW, hybrid.CrossflowVector(search, params, namespace=namespace)),
         chosen(Choice.RECOVERY, ReturnToContact(search, params, namespace=namespace)),
         chosen(Choice.DECLARE, DeclareSource(namespace=namespace)),
-        py_trees.composites.Sequence("Leg", memory=False, children=[
+        composites.Sequence("Leg", memory=False, children=[
             ChoseLeg(namespace=namespace), PolicyLeg(search, params, namespace=namespace)]),
     ])
-    switch = py_trees.composites.Selector("Policy Switch", memory=False, children=[
-        py_trees.composites.Sequence("Policy Decision", memory=False, children=[
+    switch = composites.Selector("Policy Switch", memory=False, children=[
+        composites.Sequence("Policy Decision", memory=False, children=[
             AskPolicy(policy, search, namespace=namespace), behaviours]),
         hybrid.CrossflowVector(search, params, namespace=namespace),
     ])
