@@ -4,7 +4,8 @@ The EZO-EC speaks CR-terminated ASCII at 9600 8N1. In continuous mode it sends o
 line per period (``1238.49`` or, with more outputs enabled, ``EC,TDS,SAL,SG``); commands get
 ``*OK`` or ``*ER``, queries ``?X,...``, and status tokens (``*RE``, ``*SL``, ``*WA`` ...) may
 appear at any time, interleaved with readings. This port reads in a background thread,
-keeps the newest reading, and turns it into tracer concentration above the clean-water
+queues every reading (stamped on the mission clock, and with the boat's position, on arrival)
+until the search drains it, and turns it into tracer concentration above the clean-water
 baseline; it resynchronises on the next CR after garbage, counts what it drops, and reports
 a sensor that has gone silent. Works with any pyserial URL: a device path (``/dev/ttyUSB0``),
 ``socket://host:port``, ``rfc2217://``, ``loop://``.
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 import serial
 
 from autonomy.field import Probe
-from autonomy.ports import Sample
+from autonomy.ports import Point, Sample
 
 MAX_LINE_BYTES = 96  # longer than any EZO line: a stream without CRs is garbage
 
@@ -36,15 +37,19 @@ class EzoConductivitySensor:
     """A :class:`autonomy.ports.ConductivitySensor` on an EZO-EC serial link.
 
     ``clock`` is the mission clock (the vehicle's ``time_s``): samples are stamped with it on
-    arrival. Readings are converted with the field's probe calibration
+    arrival, and with ``position()`` (the vehicle's ``position_m``) when it is given. The probe's link
+    is not the autopilot's: readings keep coming, and keep being queued, through a MAVLink outage. Readings are converted with the field's probe calibration
     (:meth:`autonomy.field.Probe.concentration_gpm3`) and clipped at zero: the probe cannot tell
     tracer from noise below the baseline.
     """
 
     def __init__(self, url: str, *, clock: Callable[[], float], calibration: Probe, baudrate: int = 9600,
-                 silent_after_s: float = 3.0, configure: bool = True) -> None:
+                 silent_after_s: float = 3.0, configure: bool = True,
+                 position: Callable[[], Point] | None = None) -> None:
         self.url = url
         self._clock = clock
+        self._position = position
+        self._queue: list[Sample] = []
         self.calibration = calibration
         self._silent_after_s = silent_after_s
         self._configure = configure
@@ -96,6 +101,11 @@ class EzoConductivitySensor:
     def latest(self) -> Sample | None:
         with self._lock:
             return self._latest
+
+    def drain(self) -> list[Sample]:
+        with self._lock:
+            taken, self._queue = self._queue, []
+        return taken
 
     @property
     def latest_raw_uScm(self) -> float | None:
@@ -168,7 +178,9 @@ class EzoConductivitySensor:
                 return
             self.stats.readings += 1
             self._latest_raw_uScm = ec
-            self._latest = Sample(self._clock(), max(0.0, self.calibration.concentration_gpm3(ec)))
+            where = None if self._position is None else self._position()
+            self._latest = Sample(self._clock(), max(0.0, self.calibration.concentration_gpm3(ec)), where)
+            self._queue.append(self._latest)
 
     def _handle_reply(self, line: str) -> None:
         # "?C,0": continuous mode is off, so switch it on; any other rate the board runs is left alone

@@ -21,6 +21,7 @@ class Sample:
 
     time_s: float
     concentration_gpm3: float
+    position_m: Point | None = None  # where the boat was when it arrived; None: where it is when taken
 
 
 @runtime_checkable
@@ -56,10 +57,15 @@ class Vehicle(Protocol):
 
 @runtime_checkable
 class ConductivitySensor(Protocol):
-    """The probe, as concentration above the clean-water baseline."""
+    """The probe, as concentration above the clean-water baseline. ``drain`` is what a search
+    consumes (every reading, stamped on the mission clock on arrival); ``latest`` is for display."""
 
     def latest(self) -> Sample | None:
         """The newest sample, or None before the first one."""
+        ...
+
+    def drain(self) -> list[Sample]:
+        """Every sample since the last call, oldest first, each exactly once (none dropped)."""
         ...
 
 

@@ -93,21 +93,23 @@ class Search:
         self.caps, self.truth, self.on_tick = caps, truth, on_tick
         self.tick_period_s = tick_period_s
         self.routed = RoutedVehicle(vehicle, zone)
-        self.mission = Mission(strategy, self.routed, sensor, belief, search, strategy_params, cpu_clock=cpu_clock,
+        self.inbox = Inbox()
+        self.mission = Mission(strategy, self.routed, self.inbox, belief, search, strategy_params, cpu_clock=cpu_clock,
                                namespace=namespace)
         self.log = MissionLog(search.tau_d_gpm3, trajectory_period_s)
         self.start_s = vehicle.time_s
         self.next_tick_s = self.start_s + tick_period_s
-        self.log.observe(0.0, *vehicle.position_m(), None)
+        self.log.observe(0.0, *vehicle.position_m())
 
     def tick(self) -> Outcome | None:
         """One tick: follow the route, tick the tree, log, apply the end-of-search rule."""
         self.next_tick_s += self.tick_period_s
+        fresh = self.sensor.drain()
+        self.inbox.put(fresh)
         self.routed.follow()
         status = self.mission.tick()
         v = self.vehicle
-        self.log.observe(v.time_s - self.start_s, *v.position_m(), _on_mission_clock(self.sensor.latest(),
-                                                                                     self.start_s))
+        self.log.observe(v.time_s - self.start_s, *v.position_m(), [_on_mission_clock(s, self.start_s) for s in fresh])
         if self.on_tick is not None:
             self.on_tick(self.log, self.mission)
         return end_of_search(status, self.routed, self.log, self.caps, self.truth)
@@ -147,8 +149,29 @@ def run_search(vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, sear
     return run.finish(outcome)
 
 
-def _on_mission_clock(sample: Sample | None, start_s: float) -> Sample | None:
-    return None if sample is None else Sample(sample.time_s - start_s, sample.concentration_gpm3)
+class Inbox:
+    """The sensor port the tree reads: what the runner drained from the probe this tick (and logged),
+    kept until the tree's Sensing takes it, so that the tree and the log see the same readings."""
+
+    def __init__(self) -> None:
+        self._queue: list[Sample] = []
+        self._latest: Sample | None = None
+
+    def put(self, samples: list[Sample]) -> None:
+        self._queue.extend(samples)
+        if samples:
+            self._latest = samples[-1]
+
+    def drain(self) -> list[Sample]:
+        taken, self._queue = self._queue, []
+        return taken
+
+    def latest(self) -> Sample | None:
+        return self._latest
+
+
+def _on_mission_clock(sample: Sample, start_s: float) -> Sample:
+    return Sample(sample.time_s - start_s, sample.concentration_gpm3, sample.position_m)
 
 
 def _stop(mission: Mission, routed: RoutedVehicle) -> str | None:

@@ -102,14 +102,20 @@ class SimSensor:
         self.probe = probe
         self.calibration = calibration
         self._latest: Sample | None = None
+        self._fresh: list[Sample] = []
 
     def sample(self, time_s: float) -> Sample:
         reading = self.probe.read()
         self._latest = Sample(time_s, max(0.0, self.calibration.concentration_gpm3(reading)))
+        self._fresh.append(self._latest)
         return self._latest
 
     def latest(self) -> Sample | None:
         return self._latest
+
+    def drain(self) -> list[Sample]:
+        taken, self._fresh = self._fresh, []
+        return taken
 
 
 @dataclass

@@ -6,6 +6,12 @@ MAVSDK and to the conductivity probe through pyserial, uploads the platform's ex
 fence, arms, runs the search (``autonomy.search.run_search``) until the source is declared or found
 or a cap is hit, holds the boat, and writes the paper's measures, the logs and the pictures. The
 only difference between the SITL and the river is the two URLs.
+
+The logs are written as the search goes (``autonomy.app.records.MissionRecorder``) and
+``measures.json`` on every way out, with the outcome and its reason: found, failed, a cap, the link
+lost (``autonomy.app.link``: the search pauses through an outage and gives up after ``--link-loss-s``),
+an error, Ctrl-C (exit 130) or SIGTERM (exit 143 before the search; during it, outcome ``stopped``) at
+any stage (warm-up, discovery, health, fence, arm, search).
 """
 
 from __future__ import annotations
@@ -18,13 +24,14 @@ import threading
 import time
 from pathlib import Path
 
+from autonomy.app.link import DEFAULT_LINK_LOSS_S, LINK_QUIET_S
 from autonomy.field import FieldConfig, Platform, load_field
-from autonomy.search import Outcome, Truth, Wait, run_search
+from autonomy.search import Outcome, Truth, run_search
 from autonomy.strategies.mission import NEEDS_BELIEF, STRATEGIES
 from autonomy.tomlconfig import ConfigError
 
-EXIT_FAILED, EXIT_ERROR, EXIT_LINK, EXIT_INTERRUPTED = 1, 2, 3, 130
-STALE_LINK_WALL_S = 5.0  # the autopilot's clock standing still this long (wall) is a lost link
+EXIT_FAILED, EXIT_ERROR, EXIT_LINK, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 3, 130, 143
+STAGES = ("warm-up", "discovery", "health", "fence", "arm", "search")
 
 
 def _positive(text: str) -> float:
@@ -34,6 +41,14 @@ def _positive(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _link_loss(text: str) -> float:
+    value = _positive(text)
+    if value <= LINK_QUIET_S:
+        raise argparse.ArgumentTypeError(f"expected more than {LINK_QUIET_S:g} s (the link's quiet threshold), "
+                                         f"got {text!r}")
     return value
 
 
@@ -70,23 +85,6 @@ def platform_from_exclusion(config: FieldConfig, exclusion: tuple[float, float, 
     return Platform(float(e), float(n), exclusion[2])
 
 
-def wait_on_clock(vehicle, stop: threading.Event, stale_after_wall_s: float = STALE_LINK_WALL_S) -> Wait:
-    """The field's pacing: wait (on the wall clock: link-level) until the autopilot's clock reaches
-    the next tick; LOST_LINK if it stands still for ``stale_after_wall_s``, STOPPED on ``stop``."""
-
-    def wait(until_s: float) -> Outcome | None:
-        deadline = time.monotonic() + stale_after_wall_s
-        while vehicle.time_s < until_s:
-            if stop.is_set():
-                return Outcome.STOPPED
-            if time.monotonic() > deadline:
-                return Outcome.LOST_LINK
-            stop.wait(0.01)
-        return None
-
-    return wait
-
-
 def warm_up(config: FieldConfig) -> float:
     """Load (or, on a fresh install, compile) the belief's numba kernels before the search, so that
     no compile time lands in the paper's computation time; returns the processor seconds it took."""
@@ -101,6 +99,27 @@ def warm_up(config: FieldConfig) -> float:
         belief.update(x, y, c)
     summary(belief, x, y)
     return time.process_time() - t0
+
+
+class _Terminated(Exception):
+    """SIGTERM before the search started (during it, SIGTERM ends the search as STOPPED)."""
+
+
+class _SetUpError(RuntimeError):
+    """The boat or the probe could not be set up (connect, fence, arm)."""
+
+
+class _Run:
+    """Where the mission is (``stage``: one of STAGES), its stop event, and the SIGTERM handler."""
+
+    def __init__(self) -> None:
+        self.stage = STAGES[0]
+        self.stop = threading.Event()
+
+    def on_sigterm(self, *_: object) -> None:
+        self.stop.set()
+        if self.stage != "search":
+            raise _Terminated()
 
 
 def main(args: argparse.Namespace) -> int:
@@ -118,72 +137,130 @@ def main(args: argparse.Namespace) -> int:
     else:
         truth_xy = None if platform is None else (platform.x_m, platform.y_m)
     truth = None if truth_xy is None else Truth(truth_xy, config.pass_radius_m, config.success_radius_m)
-    warmup_s = warm_up(config) if args.strategy in NEEDS_BELIEF or args.warm_up else 0.0
-    console.print(f"belief kernels ready ({warmup_s:.1f} s of processor time, not part of the search)")
-    if args.warm_up:
-        return 0
-    log_dir = Path(args.log)
-    log_dir.mkdir(parents=True, exist_ok=True)
+    run = _Run()
+    previous = signal.signal(signal.SIGTERM, run.on_sigterm) \
+        if threading.current_thread() is threading.main_thread() else None
     try:
-        result = _fly(args, config, platform, truth, console)
-    except KeyboardInterrupt:
-        print("osl mission: interrupted before the search started", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except _SetUpError as exc:
-        print(f"osl mission: error: {exc}", file=sys.stderr)
-        return EXIT_LINK
-    result.measures["warmup_s"] = warmup_s
-    from autonomy.app.records import print_measures, save_mission
+        return _mission(args, config, platform, truth, run, console)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
-    save_mission(result, log_dir, config, title=f"{config.id} {args.strategy} via {args.connect}")
+
+def _mission(args, config: FieldConfig, platform: Platform | None, truth: Truth | None, run: _Run, console) -> int:
+    """Every way out of a mission writes ``measures.json`` (outcome and reason) to the log folder."""
+    from rich.console import Console
+
+    from autonomy.app.records import MissionRecorder, print_measures, save_mission, write_measures
+
+    log_dir = None if args.warm_up else Path(args.log)
+
+    def ended(outcome: str, reason: str, code: int) -> int:
+        print(f"osl mission: {outcome}: {reason}", file=sys.stderr)
+        if recorder is not None:
+            recorder.close()
+        if log_dir is not None:
+            write_measures(log_dir, {"outcome": outcome, "reason": reason, "stage": run.stage, "success": None,
+                                     "strategy": args.strategy, "field_id": config.id, "connect": args.connect})
+        return code
+
+    recorder = None
+    try:
+        warmup_s = warm_up(config) if args.strategy in NEEDS_BELIEF or args.warm_up else 0.0
+        console.print(f"belief kernels ready ({warmup_s:.1f} s of processor time, not part of the search)")
+        if log_dir is None:
+            return 0
+        recorder = MissionRecorder(log_dir)
+        result = _fly(args, config, platform, truth, console, run, recorder)
+    except KeyboardInterrupt:
+        return ended(str(Outcome.INTERRUPTED), f"Ctrl-C during {run.stage}", EXIT_INTERRUPTED)
+    except _Terminated:
+        return ended(str(Outcome.STOPPED), f"SIGTERM during {run.stage}", EXIT_TERMINATED)
+    except _SetUpError as exc:
+        return ended("error", f"{run.stage}: {exc}", EXIT_LINK)
+    except Exception as exc:
+        return ended("error", f"{run.stage}: {type(exc).__name__}: {exc}", EXIT_ERROR)
+    result.measures["warmup_s"] = warmup_s
+    save_mission(result, log_dir, config, title=f"{config.id} {args.strategy} via {args.connect}", recorder=recorder)
     print_measures(result.measures, console=Console())
     console.print(f"logs and pictures in {log_dir}")
     if result.outcome is Outcome.INTERRUPTED:
         return EXIT_INTERRUPTED
+    if result.outcome is Outcome.LOST_LINK:
+        return EXIT_LINK
     return EXIT_FAILED if result.measures["success"] is False else 0
 
 
-class _SetUpError(RuntimeError):
-    """The boat or the probe could not be set up (connect, fence, arm)."""
-
-
-def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | None, truth: Truth | None, console):
+def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | None, truth: Truth | None, console,
+         run: _Run, recorder):
+    from autonomy.app.link import LinkWatch
     from autonomy.exclusion import ExclusionZone
     from autonomy.ezo_sensor import EzoConductivitySensor
     from autonomy.mavsdk_vehicle import GeoOrigin, MavsdkVehicle, VehicleError
 
     origin = GeoOrigin(config.origin.lat_deg, config.origin.lon_deg, config.origin.alt_m)
     vehicle = MavsdkVehicle(args.connect, origin=origin, speed_mps=config.search.agent_speed_mps)
-    sensor = EzoConductivitySensor(args.sensor, clock=lambda: vehicle.time_s, calibration=config.probe)
-    stop = threading.Event()
-    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set()) \
-        if threading.current_thread() is threading.main_thread() else None
+    sensor = EzoConductivitySensor(args.sensor, clock=lambda: vehicle.time_s, calibration=config.probe,
+                                   position=vehicle.position_m)
     try:
         try:
             console.print(f"connecting to the autopilot on {args.connect} ...")
-            vehicle.connect(discovery_timeout_s=args.timeout, health_timeout_s=args.timeout)
+            vehicle.connect(discovery_timeout_s=args.timeout, health_timeout_s=args.timeout,
+                            on_stage=lambda stage: setattr(run, "stage", stage))
             sensor.start()
             zone = None
+            run.stage = "fence"
             if platform is not None:
                 vehicle.upload_exclusion(platform.x_m, platform.y_m, platform.radius_m)
                 zone = ExclusionZone(platform.x_m, platform.y_m, platform.radius_m, margin_m=args.margin)
             belief = config.make_belief(_filter_rng(args.seed)) if args.strategy in NEEDS_BELIEF else None
+            run.stage = "arm"
             vehicle.arm()
         except (VehicleError, ConnectionError) as exc:
             raise _SetUpError(str(exc)) from None
         here = tuple(round(v, 1) for v in vehicle.position_m())
         console.print(f"armed; {args.strategy} search from {here} m")
+        run.stage = "search"
+        if run.stop.is_set():  # SIGTERM between the arm and the search
+            raise _Terminated()
+        watch = LinkWatch(vehicle, run.stop, args.link_loss_s, say=console.print)
+        progress = _progress(console, args.progress_s)
+
+        def on_tick(log, mission) -> None:
+            recorder(log, mission)
+            progress(log, mission)
+
+        pre_search = len(sensor.drain())  # readings before the search: not the search's
         result = run_search(vehicle, sensor, args.strategy, config.search, config.strategy, belief, zone=zone,
-                            wait=wait_on_clock(vehicle, stop), tick_period_s=1.0 / config.probe.rate_hz,
-                            caps=config.caps, truth=truth, on_tick=_progress(console, args.progress_s))
+                            wait=watch, tick_period_s=1.0 / config.probe.rate_hz, caps=config.caps, truth=truth,
+                            on_tick=on_tick)
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
         sensor.close()
         vehicle.close()
     result.measures.update(strategy=args.strategy, field_id=config.id, connect=args.connect, sensor=args.sensor,
-                           sensor_stats=vars(sensor.stats), vehicle_commands=dict(vehicle.commands_sent))
+                           reason=_reason(result, watch), sensor_stats=vars(sensor.stats),
+                           readings_before_search=pre_search, readings_after_search=len(sensor.drain()),
+                           vehicle_commands=dict(vehicle.commands_sent),
+                           vehicle_commands_timed_out=dict(vehicle.commands_timed_out), **watch.summary())
     return result
+
+
+def _reason(result, watch) -> str:
+    """Why the search ended, in words (the outcome says how)."""
+    o, m = result.outcome, result.measures
+    if o is Outcome.LOST_LINK:
+        return f"the autopilot was not heard for {watch.link_loss_s:g} s (--link-loss-s)"
+    if o is Outcome.TREE_FAILED:
+        return str(m.get("failure"))
+    if o is Outcome.TIME_CAP:
+        return f"time cap reached at {m.get('movement_time_s')} s"
+    if o is Outcome.DISTANCE_CAP:
+        return f"distance cap reached at {m.get('travelled_distance_m')} m"
+    return {Outcome.DECLARED: "the tree declared a source position",
+            Outcome.REACHED_EXCLUSION: "reached the exclusion circle with the goal inside it",
+            Outcome.PASSED_OVER: "passed within the pass radius of the source",
+            Outcome.STOPPED: "SIGTERM during the search",
+            Outcome.INTERRUPTED: "Ctrl-C during the search"}[o]
 
 
 def _filter_rng(seed: int):
@@ -227,6 +304,10 @@ def add_parser(sub: argparse._SubParsersAction, field_ref_help: str = "") -> arg
                    help="score against this source position (local metres; SITL), when there is no platform")
     p.add_argument("--seed", type=int, default=0, help="seed of the particle filter")
     p.add_argument("--timeout", type=_positive, default=30.0, help="discovery and health timeout (wall s, > 0)")
+    p.add_argument("--link-loss-s", type=_link_loss, default=DEFAULT_LINK_LOSS_S,
+                   help="give up (outcome lost_link) after the autopilot has not been heard this long, in mission "
+                   f"seconds (the autopilot's clock); the search pauses after {LINK_QUIET_S:g} s "
+                   f"(default {DEFAULT_LINK_LOSS_S:g})")
     p.add_argument("--progress-s", type=_positive, default=10.0, help="mission seconds between progress lines")
     p.add_argument("--log", default="runs/mission", help="folder for measures, logs and pictures")
     p.add_argument("--warm-up", action="store_true",

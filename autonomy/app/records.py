@@ -1,9 +1,16 @@
-"""What a mission leaves behind: the measures, the logs and the pictures, and its Table 3 lines."""
+"""What a mission leaves behind: the measures, the logs and the pictures, and its Table 3 lines.
+
+The logs are written as the search goes (:class:`MissionRecorder`, the runner's ``on_tick``): every
+row of ``trajectory.csv``, ``samples.csv`` and ``decisions.jsonl`` is appended and flushed on the
+tick that made it, so a killed process leaves readable files; ``measures.json`` is written on every
+way out (:func:`write_measures`), with the outcome and its reason.
+"""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -14,20 +21,79 @@ from autonomy.search import SearchResult
 PLOT_MARGIN_M = 5.0
 
 
-def save_mission(result: SearchResult, log_dir: Path, config: FieldConfig, *, title: str) -> None:
-    """``measures.json``, ``trajectory.csv``, ``samples.csv``, ``decisions.jsonl`` and the pictures."""
+TRAJECTORY_HEADER, SAMPLES_HEADER = "time_s,x_m,y_m", "time_s,x_m,y_m,concentration_gpm3"
+
+
+class MissionRecorder:
+    """Appends the search's records to ``log_dir`` as they happen: call it as the runner's ``on_tick``
+    (``recorder(log, mission)``), and :meth:`finish` with the result (the last position, and what the
+    last tick added)."""
+
+    def __init__(self, log_dir: Path) -> None:
+        log_dir.mkdir(parents=True, exist_ok=True)
+        self._trajectory = _open(log_dir / "trajectory.csv", TRAJECTORY_HEADER)
+        self._samples = _open(log_dir / "samples.csv", SAMPLES_HEADER)
+        self._decisions = _open(log_dir / "decisions.jsonl", None)
+        self._written = [0, 0, 0]  # trajectory rows, samples, decisions
+        self._last_row: tuple | None = None
+
+    def __call__(self, log, mission) -> None:
+        rows = log.trajectory_since(self._written[0])
+        for row in rows:
+            self._trajectory.write("%.3f,%.3f,%.3f\n" % row)
+        if rows:
+            self._last_row = rows[-1]
+        samples = log.samples_since(self._written[1])
+        for row in samples:
+            self._samples.write("%.4f,%.4f,%.4f,%.4f\n" % row)
+        decisions = mission.record[self._written[2]:]
+        for d in decisions:
+            self._decisions.write(json.dumps({
+                "index": d.index, "time_s": d.time_s, "position_m": d.position_m, "behaviour": str(d.behaviour),
+                "trigger": str(d.trigger), "waypoints_m": d.waypoints_m,
+                "concentration_gpm3": d.concentration_gpm3}) + "\n")
+        self._written = [self._written[0] + len(rows), self._written[1] + len(samples),
+                         self._written[2] + len(decisions)]
+        for f in (self._trajectory, self._samples, self._decisions):
+            f.flush()
+
+    def finish(self, result: SearchResult) -> None:
+        """Write what is left (the last position, the last tick's rows) and close the files."""
+        self(result.log, result.mission)
+        traj = result.log.trajectory
+        if traj.size and (self._last_row is None or tuple(traj[-1]) != tuple(self._last_row)):
+            self._trajectory.write("%.3f,%.3f,%.3f\n" % tuple(traj[-1]))
+        self.close()
+
+    def close(self) -> None:
+        for f in (self._trajectory, self._samples, self._decisions):
+            f.close()
+
+
+def _open(path: Path, header: str | None):
+    f = path.open("w")
+    if header is not None:
+        f.write(header + "\n")
+    f.flush()
+    return f
+
+
+def write_measures(log_dir: Path, measures: dict[str, Any]) -> None:
+    """``measures.json``, whole or not at all (written beside and renamed)."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    tmp = log_dir / "measures.json.tmp"
+    tmp.write_text(json.dumps(measures, indent=2, default=str) + "\n")
+    tmp.replace(log_dir / "measures.json")
+
+
+def save_mission(result: SearchResult, log_dir: Path, config: FieldConfig, *, title: str,
+                 recorder: MissionRecorder | None = None) -> None:
+    """``measures.json``, the logs (through ``recorder``, the one that wrote them during the search, or
+    a new one) and the pictures."""
     from autonomy.app.plots import plot_mission
 
-    (log_dir / "measures.json").write_text(json.dumps(result.measures, indent=2, default=str) + "\n")
-    np.savetxt(log_dir / "trajectory.csv", result.log.trajectory, delimiter=",", header="time_s,x_m,y_m",
-               comments="", fmt="%.3f")
-    np.savetxt(log_dir / "samples.csv", result.log.samples, delimiter=",",
-               header="time_s,x_m,y_m,concentration_gpm3", comments="", fmt="%.4f")
-    with (log_dir / "decisions.jsonl").open("w") as f:
-        for d in result.mission.record:
-            f.write(json.dumps({"index": d.index, "time_s": d.time_s, "position_m": d.position_m,
-                                "behaviour": str(d.behaviour), "trigger": str(d.trigger),
-                                "waypoints_m": d.waypoints_m, "concentration_gpm3": d.concentration_gpm3}) + "\n")
+    write_measures(log_dir, result.measures)
+    (recorder or MissionRecorder(log_dir)).finish(result)
     plot_mission(result, plot_extent(result, config), tau_d_gpm3=config.search.tau_d_gpm3,
                  uScm_per_gpm3=config.probe.uScm_per_gpm3, out_dir=log_dir, title=title)
 

@@ -48,6 +48,9 @@ class SaltySensor:
     def latest(self) -> Sample:
         return Sample(self.vehicle.now_s, 5.0)
 
+    def drain(self) -> list[Sample]:
+        return [self.latest()]
+
 
 SHORT = Caps(3.0, 1e3)
 

@@ -70,16 +70,22 @@ class KinematicAgent:
 
 
 class ScriptedSensor:
-    """Returns whatever sample was last pushed."""
+    """Hands over the samples pushed since the last drain; ``latest`` is the last pushed."""
 
     def __init__(self) -> None:
         self.sample: Sample | None = None
+        self._queue: list[Sample] = []
 
-    def push(self, time_s: float, concentration_gpm3: float) -> None:
-        self.sample = Sample(time_s, concentration_gpm3)
+    def push(self, time_s: float, concentration_gpm3: float, position_m=None) -> None:
+        self.sample = Sample(time_s, concentration_gpm3, position_m)
+        self._queue.append(self.sample)
 
     def latest(self) -> Sample | None:
         return self.sample
+
+    def drain(self) -> list[Sample]:
+        taken, self._queue = self._queue, []
+        return taken
 
 
 class RecordingBelief:

@@ -15,9 +15,11 @@ from autonomy.strategies.state import NAMESPACE, Contact
 
 
 class Sensing(OslBehaviour):
-    """Takes the newest conductivity sample and, if there is a belief, updates it at the agent's
-    position. Each sample is consumed once, however many Sensing nodes the tree holds. FAILURE when
-    no new sample has come for ``sensor_timeout_s`` of mission time."""
+    """Takes every conductivity sample that arrived since the last time (the sensor port's
+    ``drain``) and, if there is a belief, updates it with each at the position where it arrived (the
+    agent's position now, if the sample carries none); the newest is the state's sample. Each sample
+    is consumed once, however many Sensing nodes the tree holds. FAILURE when no new sample has come
+    for ``sensor_timeout_s`` of mission time."""
 
     READS = ("state/started_s",)
     WRITES = ("state/sample", "state/failure")
@@ -36,12 +38,11 @@ class Sensing(OslBehaviour):
     def update(self) -> Status:
         now = self.helm.time_s
         last: Sample | None = self.bb.get("state/sample")
-        sample = self.sensor.latest()
-        if sample is not None and (last is None or sample.time_s > last.time_s):
-            self.bb.set("state/sample", sample)
+        for sample in self.sensor.drain():
             if self.belief is not None:
-                x, y = self.helm.position_m()
+                x, y = self.helm.position_m() if sample.position_m is None else sample.position_m
                 self.belief.update(x, y, sample.concentration_gpm3)
+            self.bb.set("state/sample", sample)
             last = sample
         since = last.time_s if last is not None else self.bb.get("state/started_s")
         if now - since > self.timeout_s:
