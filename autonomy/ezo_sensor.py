@@ -38,7 +38,8 @@ class EzoConductivitySensor:
 
     ``clock`` is the mission clock (the vehicle's ``time_s``): samples are stamped with it on
     arrival, and with ``position()`` (the vehicle's ``position_m``) when it is given. The probe's link
-    is not the autopilot's: readings keep coming, and keep being queued, through a MAVLink outage. Readings are converted with the field's probe calibration
+    is not the autopilot's: readings keep coming, and keep being queued, through a MAVLink outage.
+    Readings are converted with the field's probe calibration
     (:meth:`autonomy.field.Probe.concentration_gpm3`) and clipped at zero: the probe cannot tell
     tracer from noise below the baseline.
     """

@@ -17,8 +17,9 @@ belong, and the app pauses the search on ``silence_s`` (``autonomy.app.mission.w
 
 A command MAVSDK reports as TIMEOUT (after its own retries; also NO_SYSTEM, CONNECTION_ERROR, BUSY) is
 sent again while the link lives; a refusal (DENIED, UNSUPPORTED, INVALID_ARGUMENT ...) raises
-:class:`VehicleError` saying "refused". A goto or hold that still times out is not an error: it is
-kept as pending and sent again by :meth:`resend_pending` once the link is back.
+:class:`VehicleError` saying "refused". A goto or hold that still times out (or is denied while the autopilot has had
+no position for a second: GPS lost) is not an error: it is kept as pending and sent again by
+:meth:`resend_pending` once the link, or the position, is back.
 """
 
 from __future__ import annotations
@@ -78,6 +79,7 @@ class MavsdkVehicle:
         self._pending: tuple[str, object] | None = None  # a goto/hold that timed out: (name, call)
         self._heard: collections.deque[tuple[float, int]] = collections.deque()  # (wall s, boot ms)
         self._rate = 1.0  # autopilot seconds per wall second, measured
+        self._position_wall_s: float | None = None  # when the last position came (wall)
         self._high_s = 0.0  # the mission clock never goes below what it has shown
         self._mavsdk: Mavsdk | None = None
         self.commands_sent: dict[str, int] = {}  # accepted commands by name, for the mission log
@@ -109,7 +111,7 @@ class MavsdkVehicle:
         self.telemetry.subscribe_heading(self._on_heading)
         self.telemetry.subscribe_armed(self._on_armed)
         self.telemetry.subscribe_flight_mode(self._on_mode)
-        for name in ("GLOBAL_POSITION_INT", "SYSTEM_TIME"):
+        for name in ("GLOBAL_POSITION_INT", "ATTITUDE", "SYSTEM_TIME"):  # ATTITUDE: the clock without a GPS
             self.direct.subscribe_message(name, self._on_boot_time)
         self._wait(lambda: self.telemetry.health_all_ok() and self._boot_ms is not None and not math.isnan(self._lat),
                    health_timeout_s, "health checks, position and autopilot time")
@@ -147,7 +149,9 @@ class MavsdkVehicle:
 
     # -- telemetry callbacks (MAVSDK's thread) -------------------------------------------------
     def _on_position(self, position, _user_data=None) -> None:
+        now = time.monotonic()
         with self._lock:
+            self._position_wall_s = now
             self._lat, self._lon = position.latitude_deg, position.longitude_deg
             self._alt = position.absolute_altitude_m
 
@@ -212,6 +216,14 @@ class MavsdkVehicle:
             if not self._heard:
                 return 0.0
             return self._rate * (time.monotonic() - self._heard[-1][0])
+
+    @property
+    def position_age_s(self) -> float:
+        """Mission seconds since the last position (GPS lost: it grows while the clock runs)."""
+        with self._lock:
+            if self._position_wall_s is None:
+                return 0.0
+            return self._rate * (time.monotonic() - self._position_wall_s)
 
     @property
     def clock_rate(self) -> float:
@@ -292,7 +304,7 @@ class MavsdkVehicle:
                 call()
             except Exception as exc:  # ActionError, GeofenceError ...: MavsdkError subclasses with .result
                 result = getattr(getattr(exc, "result", None), "name", None)
-                if result not in TRANSIENT:
+                if result not in TRANSIENT and not (tolerate_timeout and self.position_age_s > 1.0):
                     what = f"refused: {result}" if result is not None else f"failed: {exc}"
                     raise VehicleError(f"{self.url}: {name} {what}") from None
                 self.commands_timed_out[name] = self.commands_timed_out.get(name, 0) + 1

@@ -8,8 +8,9 @@ nobody listening).
   as you would ``/dev/ttyUSB0``. The slave is kept open here so the port survives clients
   coming and going; when nobody reads, what piles up beyond ``STALE_BYTES`` is flushed, so a
   new client sees at most a few seconds of old lines.
-- ``TcpPort``: listens on ``host:port`` (port 0 picks a free one; see ``address``); each client
-  gets every byte written and may send commands (pyserial: ``socket://host:port``).
+- ``TcpPort``: the project's one TCP server (``sitl.transports.TcpServer``) on ``host:port``
+  (port 0 picks a free one; see ``address``); each client gets every byte written (queued whole,
+  never a partial line) and may send commands (pyserial: ``socket://host:port``).
 """
 
 from __future__ import annotations
@@ -18,13 +19,14 @@ import contextlib
 import errno
 import fcntl
 import os
-import socket
 import struct
 import termios
 import tty
 from urllib.parse import urlparse
 
 from sitl.ezo import EzoEc
+from sitl.faults import FaultInjector, garbage_line
+from sitl.transports import TcpServer
 
 STALE_BYTES = 256
 
@@ -77,62 +79,18 @@ class PtyPort:
                 os.close(fd)
 
 
-class TcpPort:
+class TcpPort(TcpServer):
+    """The probe on TCP: every client gets every byte written and may send commands."""
+
     def __init__(self, host: str = "127.0.0.1", port: int = 5760) -> None:
-        self._server = socket.create_server((host, port), reuse_port=False)
-        self._server.setblocking(False)
-        self.address = self._server.getsockname()[:2]
-        self._clients: dict[int, socket.socket] = {}
-        self.dropped_bytes = 0
+        super().__init__(host, port)
 
     @property
     def url(self) -> str:
         return f"tcp://{self.address[0]}:{self.address[1]}"
 
-    def fds(self) -> list[int]:
-        return [self._server.fileno(), *self._clients]
-
-    def read(self, fd: int) -> bytes:
-        if fd == self._server.fileno():
-            with contextlib.suppress(BlockingIOError, InterruptedError):
-                conn, _ = self._server.accept()
-                conn.setblocking(False)
-                conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-                self._clients[conn.fileno()] = conn
-            return b""
-        conn = self._clients.get(fd)
-        if conn is None:
-            return b""
-        try:
-            data = conn.recv(4096)
-        except (BlockingIOError, InterruptedError):
-            return b""
-        except OSError:
-            data = b""
-        if not data:  # the client went away
-            self._drop(fd)
-        return data
-
-    def _drop(self, fd: int) -> None:
-        conn = self._clients.pop(fd, None)
-        if conn is not None:
-            conn.close()
-
     def write(self, data: bytes) -> None:
-        for fd, conn in list(self._clients.items()):
-            try:
-                sent = conn.send(data)
-            except (BlockingIOError, InterruptedError):
-                sent = 0
-            except OSError:
-                self._drop(fd)
-                continue
-            self.dropped_bytes += len(data) - sent
-
-    def close(self) -> None:
-        for fd in list(self._clients):
-            self._drop(fd)
-        self._server.close()
+        self.send(data)
 
 
 def open_sensor_port(spec: str) -> PtyPort | TcpPort:
@@ -149,26 +107,63 @@ class SensorBoard:
     """The boat's sensor board: an EZO-EC protocol engine behind a byte transport.
 
     The event loop calls ``on_readable(fd, time_s)`` when one of ``fds()`` is readable and
-    ``poll(time_s)`` on every turn; both take the sim time."""
+    ``poll(time_s)`` on every turn; both take the sim time. With a ``FaultInjector``, its probe
+    faults act here: "silent" (the board says nothing and ignores commands), "garbage" (every
+    line it sends is replaced by random bytes of the same length), "disconnect" (TCP clients
+    are dropped and new ones closed at once; on a pty: silent); "stuck" freezes the value in
+    the reading function (``FaultInjector.stuck_reading``). ``readings_sent`` counts the
+    readings that went out as readings (what a client could have received)."""
 
-    def __init__(self, port: PtyPort | TcpPort, device: EzoEc) -> None:
+    def __init__(self, port: PtyPort | TcpPort, device: EzoEc, faults: FaultInjector | None = None) -> None:
         self.port = port
         self.device = device
+        self.faults = faults
+        self._garbage_rng = faults.generator("probe/garbage") if faults is not None else None
+        self.readings_sent = 0
+
+    def _mode(self) -> str | None:
+        return self.faults.probe_mode if self.faults is not None else None
 
     def fds(self) -> list[int]:
         return self.port.fds()
 
     def on_readable(self, fd: int, time_s: float) -> None:
         data = self.port.read(fd)
-        if data:
-            reply = self.device.feed(data, time_s)
-            if reply:
-                self.port.write(reply)
+        mode = self._mode()
+        if mode == "disconnect" and isinstance(self.port, TcpPort):
+            self.port.disconnect()  # also a client that connected just now
+            return
+        if data and mode not in ("silent", "disconnect"):
+            self._write(self.device.feed(data, time_s))
 
     def poll(self, time_s: float) -> None:
-        out = self.device.poll(time_s)
+        out = self.device.poll(time_s)  # the device keeps its schedule whatever happens to the line
+        mode = self._mode()
+        if mode == "disconnect" and isinstance(self.port, TcpPort) and self.port.clients:
+            self.port.disconnect()
+        if mode in ("silent", "disconnect"):
+            return
         if out:
-            self.port.write(out)
+            self._write(out)
+        elif isinstance(self.port, TcpPort):
+            self.port.flush()  # what a slow client could not take yet
+
+    def _write(self, data: bytes) -> None:
+        if not data:
+            return
+        if self._mode() == "garbage":
+            data = b"".join(garbage_line(self._garbage_rng, len(line) + 1) for line in data.split(b"\r")[:-1])
+        else:
+            self.readings_sent += sum(_is_reading(line) for line in data.split(b"\r"))
+        self.port.write(data)
 
     def close(self) -> None:
         self.port.close()
+
+
+def _is_reading(line: bytes) -> bool:
+    try:
+        float(line.split(b",")[0])
+    except ValueError:
+        return False
+    return True

@@ -5,7 +5,8 @@ clock (the autopilot's, ``MavsdkVehicle.time_s``) reaches the next tick. When th
 been heard for ``LINK_QUIET_S`` of mission time the search pauses: the tree is not ticked, no command
 is sent, the autopilot holds the boat as PX4 does on its own (its data-link loss failsafe,
 ``COM_DL_LOSS_T`` / ``NAV_DLL_ACT``), and the probe's readings keep being queued (its link is not
-MAVLink's). One line says the link went quiet, one that it is back (with the outage's length); a
+MAVLink's). The same pause holds while the autopilot is heard but reports no position (GPS lost).
+One line says the link went quiet, one that it is back (with the outage's length); a
 goto or hold that timed out is sent again, and the search resumes. It gives up with ``LOST_LINK``
 once the silence reaches ``link_loss_s``.
 
@@ -44,10 +45,15 @@ class LinkWatch:
     link_loss_s: float = DEFAULT_LINK_LOSS_S
     say: Callable[[str], None] = print
     outages: list[Outage] = field(default_factory=list)
+    lost_position: bool = False
+    position_losses: int = 0
+    _position_lost_s: float = 0.0
+    reason: str = ""  # why it gave up
 
     def __post_init__(self) -> None:
         if not self.link_loss_s > LINK_QUIET_S:
-            raise ValueError(f"link_loss_s must be > {LINK_QUIET_S:g} s (the quiet threshold), got {self.link_loss_s!r}")
+            raise ValueError(f"link_loss_s must be > {LINK_QUIET_S:g} s (the quiet threshold), "
+                             f"got {self.link_loss_s!r}")
 
     @property
     def quiet(self) -> bool:
@@ -65,9 +71,27 @@ class LinkWatch:
                     self.say(f"link quiet: autopilot not heard for {silence_s:.1f} s; search paused, the autopilot "
                              f"holds on its own failsafe; giving up after {self.link_loss_s:g} s")
                 if silence_s >= self.link_loss_s:
-                    self.say(f"link lost: autopilot not heard for {silence_s:.1f} s (--link-loss-s {self.link_loss_s:g})")
+                    self.reason = (f"the autopilot was not heard for {silence_s:.1f} s "
+                                   f"(--link-loss-s {self.link_loss_s:g})")
+                    self.say(f"link lost: {self.reason}")
                     return Outcome.LOST_LINK
-            elif self.quiet:
+            elif (age_s := v.position_age_s) > LINK_QUIET_S:  # the autopilot is heard, without a position
+                if not self.lost_position:
+                    self.lost_position = True
+                    self.position_losses += 1
+                    self.say(f"no position from the autopilot for {age_s:.1f} s (GPS lost?); search paused")
+                if age_s >= self.link_loss_s:
+                    self.reason = (f"no position from the autopilot for {age_s:.1f} s "
+                                   f"(--link-loss-s {self.link_loss_s:g})")
+                    self.say(f"giving up: {self.reason}")
+                    return Outcome.LOST_LINK
+                self._position_lost_s = age_s
+            elif self.quiet or self.lost_position:
+                if self.lost_position:
+                    self.lost_position = False
+                    self.say(f"position back after about {self._position_lost_s:.1f} s; search resumes")
+                    v.resend_pending()
+                    continue
                 outage = self.outages[-1]
                 outage.duration_s = v.time_s - outage.start_s
                 self.say(f"link back after {outage.duration_s:.1f} s of silence; search resumes")
@@ -82,4 +106,5 @@ class LinkWatch:
         """For the measures: the outages ridden out (mission seconds)."""
         done = [o.duration_s for o in self.outages if o.duration_s is not None]
         return {"link_outages": len(self.outages), "link_outages_resumed": len(done),
-                "link_outage_s": [round(d, 2) for d in done], "link_loss_s": self.link_loss_s}
+                "link_outage_s": [round(d, 2) for d in done], "link_loss_s": self.link_loss_s,
+                "position_losses": self.position_losses}

@@ -249,7 +249,7 @@ def _reason(result, watch) -> str:
     """Why the search ended, in words (the outcome says how)."""
     o, m = result.outcome, result.measures
     if o is Outcome.LOST_LINK:
-        return f"the autopilot was not heard for {watch.link_loss_s:g} s (--link-loss-s)"
+        return watch.reason
     if o is Outcome.TREE_FAILED:
         return str(m.get("failure"))
     if o is Outcome.TIME_CAP:

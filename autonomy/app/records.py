@@ -22,6 +22,7 @@ PLOT_MARGIN_M = 5.0
 
 
 TRAJECTORY_HEADER, SAMPLES_HEADER = "time_s,x_m,y_m", "time_s,x_m,y_m,concentration_gpm3"
+_TRAJECTORY_ROW, _SAMPLE_ROW = "{:.3f},{:.3f},{:.3f}\n", "{:.4f},{:.4f},{:.4f},{:.4f}\n"
 
 
 class MissionRecorder:
@@ -40,12 +41,12 @@ class MissionRecorder:
     def __call__(self, log, mission) -> None:
         rows = log.trajectory_since(self._written[0])
         for row in rows:
-            self._trajectory.write("%.3f,%.3f,%.3f\n" % row)
+            self._trajectory.write(_TRAJECTORY_ROW.format(*row))
         if rows:
             self._last_row = rows[-1]
         samples = log.samples_since(self._written[1])
         for row in samples:
-            self._samples.write("%.4f,%.4f,%.4f,%.4f\n" % row)
+            self._samples.write(_SAMPLE_ROW.format(*row))
         decisions = mission.record[self._written[2]:]
         for d in decisions:
             self._decisions.write(json.dumps({
@@ -62,7 +63,7 @@ class MissionRecorder:
         self(result.log, result.mission)
         traj = result.log.trajectory
         if traj.size and (self._last_row is None or tuple(traj[-1]) != tuple(self._last_row)):
-            self._trajectory.write("%.3f,%.3f,%.3f\n" % tuple(traj[-1]))
+            self._trajectory.write(_TRAJECTORY_ROW.format(*traj[-1]))
         self.close()
 
     def close(self) -> None:

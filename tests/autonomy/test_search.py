@@ -49,7 +49,7 @@ class SaltySensor:
         return Sample(self.vehicle.now_s, 5.0)
 
     def drain(self) -> list[Sample]:
-        return [self.latest()]
+        return [Sample(self.vehicle.time_s, 5.0)]  # one reading a tick, just arrived
 
 
 SHORT = Caps(3.0, 1e3)
