@@ -19,7 +19,8 @@ from rich.console import Console
 
 from autonomy.app.records import table3
 from scenarios import catalog
-from scenarios.sitl_app import SitlProcess, free_port
+from scenarios.sitl_app import SitlProcess
+from sitl.transports import free_port
 
 
 def demo_main(args: argparse.Namespace) -> int:
