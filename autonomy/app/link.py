@@ -96,6 +96,7 @@ class LinkWatch:
                 outage.duration_s = v.time_s - outage.start_s
                 self.say(f"link back after {outage.duration_s:.1f} s of silence; search resumes")
                 v.resend_pending()
+                continue
             elif v.time_s >= until_s:
                 if v.pending is not None:
                     v.resend_pending()
