@@ -242,6 +242,8 @@ def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | Non
                            readings_before_search=pre_search, readings_after_search=len(sensor.drain()),
                            vehicle_commands=dict(vehicle.commands_sent),
                            vehicle_commands_timed_out=dict(vehicle.commands_timed_out), **watch.summary())
+    if vehicle.pending is not None:  # the last goto or hold was never acknowledged (the link was down)
+        result.measures["unacknowledged_command"] = vehicle.pending
     return result
 
 

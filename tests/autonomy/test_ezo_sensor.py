@@ -157,3 +157,21 @@ def test_the_reader_takes_what_is_waiting_instead_of_waiting_for_a_full_buffer(m
         assert port.idle.wait(5.0)
     assert port.asked[0] == len(b"46.0\r47.0\r")  # everything waiting, in one read
     assert set(port.asked[1:]) == {1}  # then one byte at a time while nothing waits (returns on arrival)
+
+
+def test_every_reading_is_queued_with_its_time_and_position_until_drained(pty_device):
+    master, path = pty_device
+    clock, where = Clock(), [(1.0, 2.0)]
+    with EzoConductivitySensor(path, clock=clock, calibration=Probe(0.5, 2.0, 45.0, 2.0), configure=False,
+                               position=lambda: where[0]) as sensor:
+        for i in range(5):
+            clock.t, where[0] = 100.0 + i, (float(i), -float(i))
+            os.write(master, f"{45 + 2 * i:.2f}\r".encode())
+            assert _wait(lambda i=i: sensor.stats.readings == i + 1)
+        os.write(master, b"*OK\rjunk\r")
+        assert _wait(lambda: sensor.stats.bad_lines == 1)
+        taken = sensor.drain()
+        assert [s.time_s for s in taken] == [100.0 + i for i in range(5)]
+        assert [s.position_m for s in taken] == [(float(i), -float(i)) for i in range(5)]
+        assert [s.concentration_gpm3 for s in taken] == pytest.approx([float(i) for i in range(5)])
+        assert sensor.drain() == [] and sensor.latest() == taken[-1]
