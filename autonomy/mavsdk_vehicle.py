@@ -13,7 +13,7 @@ runs on from the last time heard at the rate the autopilot's clock was measured 
 wall clock (its speed: 10 in a 10x SITL, 1 on the boat), and never goes back when the link returns
 (it waits for the autopilot's clock to catch up). :attr:`silence_s` is how long, on that clock, the
 autopilot has not been heard. Probe readings taken during an outage are thus stamped where they
-belong, and the app pauses the search on ``silence_s`` (``autonomy.app.mission.wait_on_clock``).
+belong, and the app pauses the search on ``silence_s`` (``autonomy.app.link.LinkWatch``).
 
 A command MAVSDK reports as TIMEOUT (after its own retries; also NO_SYSTEM, CONNECTION_ERROR, BUSY) is
 sent again while the link lives; a refusal (DENIED, UNSUPPORTED, INVALID_ARGUMENT ...) raises

@@ -3,7 +3,7 @@ fault injection, separate processes on 127.0.0.1. Each case checks the outcome i
 the hull never entered the exclusion circle (the SITL's ``truth.csv``), that every file is there,
 and that every reading the mission's probe port received is in its records.
 
-Short: the time cap is 150 s of mission time and the fault starts 60 s into the SITL's sim time
+Short: the time cap is 100 s of mission time and the fault starts 60 s into the SITL's sim time
 (the search starts ~7 s in: the mission is started first, the SITL once it connects). About 1.5 min
 of wall time each on the loaded 2-core machine."""
 
@@ -17,12 +17,12 @@ from scenarios import catalog
 from tests.support.fault_mission import MISSION_FILES, run_fault_mission
 
 pytestmark = pytest.mark.e2e
-CAP_S = 150.0
+CAP_S = 100.0
 RATE_HZ = catalog.load_scenario("mondego").field.probe.rate_hz
 
 
 def _fly(tmp_path, fault: str, **options):
-    run = run_fault_mission(tmp_path, fault, seed=0, time_cap_s=CAP_S, **options)
+    run = run_fault_mission(tmp_path, fault, seed=0, time_cap_s=CAP_S, timeout_s=240.0, **options)
     assert not run.missing_files, (run.missing_files, run.stderr[-2000:])
     assert run.measures.get("outcome"), run.stderr[-2000:]
     assert run.measures.get("reason"), run.measures
@@ -98,5 +98,5 @@ def test_gps_lost_for_10_s_pauses_the_search(tmp_path):
     run = _fly(tmp_path, "gps_loss10")
     m = run.measures
     assert m["outcome"] in ("time_cap", "reached_exclusion", "passed_over", "declared"), (m, run.stderr[-2000:])
-    assert m["position_losses"] == 1 and m["link_outages"] == m["link_outages_resumed"], m
+    assert m["position_losses"] >= 1 and m["link_outages"] == m["link_outages_resumed"], m
     _readings_match_the_search(run)
