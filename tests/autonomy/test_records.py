@@ -205,3 +205,31 @@ def test_ctrl_c_at_every_stage_exits_130_with_the_measures_written(tmp_path, mon
         assert (log / "samples.csv").read_text().count("\n") >= 2
     else:
         assert m["reason"] == f"Ctrl-C during {stage}" and m["stage"] == stage
+
+
+@pytest.mark.parametrize(("stage", "code", "outcome"), [("discovery", app.EXIT_TERMINATED, "stopped"),
+                                                        ("search", app.EXIT_FAILED, "stopped")])
+def test_sigterm_before_and_during_the_search_writes_the_measures(tmp_path, monkeypatch, stage, code, outcome):
+    import os
+    import signal
+
+    from autonomy import ezo_sensor, mavsdk_vehicle
+
+    class Terminated(FakeVehicle):
+        def _maybe(self, at):
+            if at == stage:
+                os.kill(os.getpid(), signal.SIGTERM)
+
+        def position_m(self):
+            if stage == "search" and self.now_s > 5.0:
+                self._maybe("search")
+            return (35.0, 0.0)
+
+    monkeypatch.setattr(mavsdk_vehicle, "MavsdkVehicle", Terminated)
+    monkeypatch.setattr(ezo_sensor, "EzoConductivitySensor", FakeProbe)
+    monkeypatch.setattr(app, "warm_up", lambda config: 0.0)
+    log, before = tmp_path / "log", signal.getsignal(signal.SIGTERM)
+    assert main(["mission", "--connect", "udpin://127.0.0.1:9", "--strategy", "silkworm", "--log", str(log)]) == code
+    m = json.loads((log / "measures.json").read_text())
+    assert m["outcome"] == outcome and "SIGTERM during" in m["reason"]
+    assert signal.getsignal(signal.SIGTERM) == before  # the handler is the mission's only while it runs
