@@ -10,6 +10,7 @@ import numpy as np
 import py_trees
 import pytest
 
+from autonomy.belief import metrics
 from autonomy.belief.particle_filter import ParticleBelief
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import Behaviour, Mission, MissionStatus, Trigger
@@ -151,7 +152,10 @@ def test_declaration_flies_the_ellipse_without_preemption_then_declares():
         if k < len(d.waypoints_m) - 1:
             assert status is MissionStatus.RUNNING and mission.record[-1] is d
     assert status is MissionStatus.DECLARED
-    assert mission.declared_source_m == pytest.approx(estimate, abs=0.2)
+    # every ellipse reading refines the belief (none is dropped for sharing a time stamp): the estimate
+    # declared is the refined one, near the one the ellipse was flown around
+    assert tuple(mission.declared_source_m) == pytest.approx(tuple(metrics.estimate_mean(belief)[:2]), abs=0.2)
+    assert math.dist(mission.declared_source_m, estimate) < 3.0
     assert mission.record.declaration.time_s == agent.time_s
     assert agent.commands[-1][0] == "hold"
     assert not py_trees.blackboard.Blackboard.keys_filtered_by_regex("^/osl/")  # cleared for the next episode
