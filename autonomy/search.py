@@ -93,7 +93,7 @@ class Search:
         self.caps, self.truth, self.on_tick = caps, truth, on_tick
         self.tick_period_s = tick_period_s
         self.routed = RoutedVehicle(vehicle, zone)
-        self.inbox = Inbox()
+        self.inbox = Inbox(sensor)
         self.mission = Mission(strategy, self.routed, self.inbox, belief, search, strategy_params, cpu_clock=cpu_clock,
                                namespace=namespace)
         self.log = MissionLog(search.tau_d_gpm3, trajectory_period_s)
@@ -104,8 +104,7 @@ class Search:
     def tick(self) -> Outcome | None:
         """One tick: follow the route, tick the tree, log, apply the end-of-search rule."""
         self.next_tick_s += self.tick_period_s
-        fresh = self.sensor.drain()
-        self.inbox.put(fresh)
+        fresh = self.inbox.pull()
         self.routed.follow()
         status = self.mission.tick()
         v = self.vehicle
@@ -150,24 +149,27 @@ def run_search(vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, sear
 
 
 class Inbox:
-    """The sensor port the tree reads: what the runner drained from the probe this tick (and logged),
-    kept until the tree's Sensing takes it, so that the tree and the log see the same readings."""
+    """The sensor port the tree reads: the readings the runner pulled from the probe port at the start
+    of the tick (and logged), kept until the tree's Sensing takes them, so that the tree and the log
+    see the same readings; ``latest`` is the port's own newest reading, so that a tick that runs long
+    (a first-time compile, a loaded processor) does not read as a silent probe."""
 
-    def __init__(self) -> None:
+    def __init__(self, sensor: ConductivitySensor) -> None:
+        self.sensor = sensor
         self._queue: list[Sample] = []
-        self._latest: Sample | None = None
 
-    def put(self, samples: list[Sample]) -> None:
-        self._queue.extend(samples)
-        if samples:
-            self._latest = samples[-1]
+    def pull(self) -> list[Sample]:
+        """Take what the port has; returns it (for the log)."""
+        fresh = self.sensor.drain()
+        self._queue.extend(fresh)
+        return fresh
 
     def drain(self) -> list[Sample]:
         taken, self._queue = self._queue, []
         return taken
 
     def latest(self) -> Sample | None:
-        return self._latest
+        return self.sensor.latest()
 
 
 def _on_mission_clock(sample: Sample, start_s: float) -> Sample:

@@ -19,7 +19,8 @@ class Sensing(OslBehaviour):
     ``drain``) and, if there is a belief, updates it with each at the position where it arrived (the
     agent's position now, if the sample carries none); the newest is the state's sample. Each sample
     is consumed once, however many Sensing nodes the tree holds. FAILURE when no new sample has come
-    for ``sensor_timeout_s`` of mission time."""
+    for ``sensor_timeout_s`` of mission time (the port's ``latest`` counts: a reading that arrived while
+    the tick ran is taken on the next one, but it has come)."""
 
     READS = ("state/started_s",)
     WRITES = ("state/sample", "state/failure")
@@ -44,7 +45,9 @@ class Sensing(OslBehaviour):
                 self.belief.update(x, y, sample.concentration_gpm3)
             self.bb.set("state/sample", sample)
             last = sample
-        since = last.time_s if last is not None else self.bb.get("state/started_s")
+        newest = self.sensor.latest()  # the port's newest: it may have come while this tick ran
+        times = [s.time_s for s in (last, newest) if s is not None]
+        since = max(times) if times else self.bb.get("state/started_s")
         if now - since > self.timeout_s:
             self.bb.set("state/failure", f"no new conductivity sample for {now - since:.1f} s "
                                          f"(sensor_timeout_s = {self.timeout_s:g})")
