@@ -56,16 +56,16 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f"--speed must be > 0, got {speed}")
     faults = scenario.faults if faults is None else faults
-    seed_keys = EpisodeSeed(seed, 0, 0)
-    world = build_world(scenario, seed_keys, "dynamic", truth_dir=log_dir)
+    gens = EpisodeSeed(seed, 0, 0).generators()
+    world = build_world(scenario, EpisodeSeed(seed, 0, 0), "dynamic", truth_dir=log_dir)
     autopilot, probe, truth = world.autopilot, world.probe, world.truth
     world.advance(1)  # the first step loads (or compiles) the numba kernels: before the clock starts
     frame = LocalFrame(scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m)
     tlog = TlogWriter(Path(log_dir) / "sitl.tlog") if log_dir is not None else None
     frontend = Px4Frontend(autopilot, frame, boot_unix_s=time.time() if boot_unix_s is None else boot_unix_s,
                            tlog=tlog)
-    injector = FaultInjector(faults, seed_keys.generator("faults"), truth.event if truth is not None else None) \
-        if faults.any else None
+    injector = FaultInjector(faults, gens["faults"], truth.event if truth is not None else None) if faults.any \
+        else None
     if injector is not None:
         injector.on_gps = lambda lost: frontend.failures.set("gps", "schedule", lost)
 
