@@ -55,12 +55,11 @@ class SearchParams:
         default="gaussian", metadata=spec("measurement model of the belief: " + ", ".join(LIKELIHOODS)
                                           + " (gaussian: the paper's)")
     )
-    roughening: float = field(
-        default=0.1, metadata=spec("resampling jitter per weighted standard deviation of each theta component", "",
-                                   min=0, max=1)
-    )
-    roughening_floor: float = field(
-        default=1e-4, metadata=spec("smallest resampling jitter, per width of each prior range", "", gt=0, max=0.1)
+    kernel_bandwidth: float = field(
+        default=1.0, metadata=spec("regularisation after resampling: every particle moves by a Gaussian kernel "
+                                   "whose covariance is the cloud's own weighted covariance times h^2, h this "
+                                   "multiple of the optimal bandwidth (4 / (N (d + 2)))^(1 / (d + 4)) "
+                                   "(the regularised particle filter; 0: no regularisation)", "", min=0, max=5)
     )
 
     def __post_init__(self) -> None:

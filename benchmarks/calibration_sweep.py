@@ -4,8 +4,8 @@
     e.g. python -m benchmarks.calibration_sweep 8 s1,s2,s3 hybrid,fast_cognitive /tmp/base.json
 
 Prints, per (scenario, strategy), the success rate, mean travelled distance, search time, distance
-ratio, decisions, switches and the outcomes (EpisodeSeed(0, k, run), k the scenario's place in s1, s2,
-s3, mondego, whichever are listed). Two worker processes (OSL_WORKERS to change);
+ratio, decisions, switches and the outcomes (EpisodeSeed(OSL_SEED, k, run), k the scenario's place in s1,
+s2, s3, mondego, whichever are listed; OSL_SEED defaults to 0). Two worker processes (OSL_WORKERS to change);
 OSL_STRATEGY="contact_hold_s=2", OSL_SEARCH="likelihood=censored,sigma_m_gpm3=1" and
 OSL_PLUME="sinking_speed_mps=0.04" override strategy, search and plume parameters.
 """
@@ -50,7 +50,8 @@ def one(job: tuple[str, int, str, int]) -> dict:
     scenario = replace(scenario, strategy=replace(scenario.strategy, **overrides("OSL_STRATEGY")),
                        search=replace(scenario.search, **overrides("OSL_SEARCH")),
                        plume=replace(scenario.plume, **overrides("OSL_PLUME")))
-    m = simulate(scenario, strategy, EpisodeSeed(0, index, run), "kinematic").measures
+    seed = EpisodeSeed(int(os.environ.get("OSL_SEED", "0")), index, run)
+    m = simulate(scenario, strategy, seed, "kinematic").measures
     return {"scenario": name, "strategy": strategy, "run": run, **{k: m[k] for k in KEYS}}
 
 

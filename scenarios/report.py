@@ -81,6 +81,44 @@ def per_scenario_table(records: Sequence[Record]) -> dict[tuple[str, str], dict[
     return out
 
 
+OUTCOMES: tuple[tuple[str, str], ...] = (
+    ("declared_right", "Declared within the radius"),
+    ("declared_wrong", "Declared wrong (mean distance, m)"),
+    ("passed_over", "Passed over"),
+    ("reached_exclusion", "Reached the exclusion circle"),
+    ("time_cap", "Time cap"),
+    ("distance_cap", "Distance cap"),
+    ("tree_failed", "Tree failed"),
+)
+"""How an episode can end, as the outcome split's columns (a declaration split by its success)."""
+
+
+def outcome_of(record: Record) -> str:
+    """The outcome split's key of one record: its outcome, a declaration split into right and wrong."""
+    outcome = record["outcome"]
+    if outcome == "declared":
+        return "declared_right" if record["success"] else "declared_wrong"
+    if outcome not in dict(OUTCOMES):
+        raise ValueError(f"record {record.get('run_index')}: unknown outcome {outcome!r}")
+    return outcome
+
+
+def outcome_split(records: Sequence[Record]) -> dict[tuple[str, str], dict[str, str]]:
+    """Per (scenario, strategy): how many episodes ended each way; wrong declarations also give their
+    mean distance from the source (the localisation error)."""
+    out = {}
+    for key, rs in _group(records, "scenario_id", "strategy").items():
+        by: dict[str, list[Record]] = defaultdict(list)
+        for r in rs:
+            by[outcome_of(r)].append(r)
+        row = {name: str(len(by[name])) for name, _ in OUTCOMES}
+        wrong = [r.get("localisation_error_m") for r in by["declared_wrong"]]
+        if wrong:
+            row["declared_wrong"] += f" ({stat(wrong).mean:.1f})"
+        out[key] = row
+    return out
+
+
 def _markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
@@ -101,6 +139,10 @@ def render_markdown(records: Sequence[Record], images: Sequence[str] = ()) -> st
     per = per_scenario_table(records)
     header = ["Scenario", "Strategy", "Runs", "Success Rate (%)", *[label for _, label in METRICS]]
     parts.append(_markdown_table(header, [[sc, st, *row.values()] for (sc, st), row in per.items()]))
+    parts += ["", "## How the episodes ended", ""]
+    split = outcome_split(records)
+    parts.append(_markdown_table(["Scenario", "Strategy", *[label for _, label in OUTCOMES]],
+                                 [[sc, st, *row.values()] for (sc, st), row in split.items()]))
     parts.append("")
     for image in images:
         parts += [f"![{Path(image).stem}]({Path(image).name})", ""]

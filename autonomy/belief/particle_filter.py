@@ -22,10 +22,16 @@ refreshed only where a log-weight changed (or, when most particles see the readi
 vectorised pass, to the same numbers), their sums kept for the normalisation and the effective sample
 size, and the cloud is re-based on its largest log-weight only when the weights drift towards overflow
 or underflow ("lazy normalisation"). When the effective sample size falls
-below ``resample_ess_fraction * N`` the cloud is resampled systematically; every duplicate copy of
-a particle is moved by a Gaussian jitter (roughening) of ``roughening`` weighted standard
-deviations per component, never less than ``roughening_floor`` of the prior width, reflected into
-the prior box, so the cloud never collapses to one point.
+below ``resample_ess_fraction * N`` the cloud is resampled systematically and regularised as in the
+regularised particle filter (Musso, Oudjane and Le Gland 2001): every particle is moved by a draw
+from a Gaussian kernel whose covariance is the weighted cloud's own covariance times h^2, with h
+``kernel_bandwidth`` times the optimal bandwidth for N particles in 5 dimensions (0.365 for N =
+5000), reflected into the prior box. When one reading has left fewer effective particles than the
+resampling threshold (in the extreme, one particle with all the weight and a covariance of zero) the
+covariance is taken with the weights tempered, ``w^beta``, until they count that many
+(:func:`kernel_weights`). The jitter is as wide as the belief itself, whatever the
+scenario's likelihood: no fixed floor, and a cloud that the readings narrow keeps a proportionate
+spread instead of collapsing onto copies of one particle.
 
 All randomness comes from the numpy ``Generator`` given at construction (numba draws from it
 inside the kernels with numpy's own stream), so a run is reproducible bit for bit. Readings that
@@ -230,58 +236,100 @@ def systematic_parents(w: np.ndarray, u: float, parent: np.ndarray) -> None:
         parent[m] = j
 
 
+@njit(cache=True, error_model="numpy")
+def kernel_weights(logw: np.ndarray, ess_min: float, out: np.ndarray) -> float:
+    """The weights the regularisation kernel's covariance is taken with: ``exp(beta (logw - max))``, with
+    ``beta`` = 1 when those weights have an effective sample size of at least ``ess_min``, else the
+    largest ``beta`` in (0, 1) that gives them that many (bisection): when one reading left nearly all
+    the weight on a few particles, their own covariance is ~0, and the kernel is instead as wide as the
+    cloud was with that reading's weight flattened. Returns ``beta``."""
+    n = logw.shape[0]
+    top = logw.max()
+    lo, hi, beta = 0.0, 1.0, 1.0
+    for _ in range(40):
+        s1 = 0.0
+        s2 = 0.0
+        for i in range(n):
+            v = math.exp(beta * (logw[i] - top))
+            out[i] = v
+            s1 += v
+            s2 += v * v
+        if s1 * s1 >= ess_min * s2:
+            if beta == hi:
+                return beta
+            lo = beta
+        else:
+            hi = beta
+        beta = 0.5 * (lo + hi)
+    for i in range(n):
+        out[i] = math.exp(lo * (logw[i] - top))
+    return lo
+
+
 @njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz", "contract"})
-def jitter_scales(theta: np.ndarray, w: np.ndarray, rough: float, floor_sd: np.ndarray, out: np.ndarray) -> None:
-    """Roughening standard deviation per component: ``rough`` weighted standard deviations of ``theta``
-    (5, N), at least ``floor_sd``."""
-    n = w.shape[0]
+def weighted_moments(theta: np.ndarray, w: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> None:
+    """The weighted mean (d,) and covariance (d, d) of the particles ``theta`` (d, N) with weights ``w``."""
+    n, n_dim = w.shape[0], theta.shape[0]
     total = 0.0
     for i in range(n):
         total += w[i]
-    for d in range(theta.shape[0]):
-        row = theta[d]
-        mean = 0.0
+    for a in range(n_dim):
+        s = 0.0
         for i in range(n):
-            mean += w[i] * row[i]
-        mean /= total
-        var = 0.0
-        for i in range(n):
-            var += w[i] * (row[i] - mean) * (row[i] - mean)
-        out[d] = max(rough * math.sqrt(var / total), floor_sd[d])
+            s += w[i] * theta[a, i]
+        mean[a] = s / total
+    for a in range(n_dim):
+        for b in range(a, n_dim):
+            s = 0.0
+            for i in range(n):
+                s += w[i] * (theta[a, i] - mean[a]) * (theta[b, i] - mean[b])
+            cov[a, b] = cov[b, a] = s / total
+
+
+def optimal_bandwidth(n: int, n_dim: int) -> float:
+    """The bandwidth of a Gaussian kernel that minimises the mean integrated squared error of a density
+    estimate from ``n`` samples when the density is Gaussian: (4 / (n (d + 2)))^(1 / (d + 4)), in units
+    of the samples' own standard deviations (Musso, Oudjane and Le Gland 2001, the regularised particle
+    filter)."""
+    return (4.0 / (n * (n_dim + 2.0))) ** (1.0 / (n_dim + 4.0))
+
+
+def kernel_factor(cov: np.ndarray, bandwidth: float) -> np.ndarray:
+    """A matrix ``A`` with ``A A^T = bandwidth^2 cov``, also for a singular covariance (a component with no
+    spread gets none): the eigen-decomposition of the correlation matrix, negative round-off clipped."""
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    scale = np.where(sd > 0.0, sd, 1.0)
+    corr = cov / np.outer(scale, scale)
+    values, vectors = np.linalg.eigh(corr)
+    root = vectors * np.sqrt(np.maximum(values, 0.0))
+    return np.ascontiguousarray(bandwidth * sd[:, None] * root)
 
 
 @njit(cache=True, error_model="numpy")
-def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator, sd: np.ndarray,
-             bounds: np.ndarray, parent: np.ndarray, parent_scratch: np.ndarray, theta_new: np.ndarray,
-             llh_new: np.ndarray) -> None:
-    """Systematic resampling of ``theta`` (5, N) and ``llh`` in place by the weights ``w``, then a
-    Gaussian jitter of ``sd`` on every copy after the first of each parent, reflected into ``bounds``
-    ((2, 5): low, high). Draws one uniform, then 5 normals per jittered copy, copy by copy, into
-    ``theta_new`` (scratch, as are ``parent``, ``parent_scratch`` and ``llh_new``)."""
+def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator, factor: np.ndarray,
+             bounds: np.ndarray, parent: np.ndarray, theta_new: np.ndarray, llh_new: np.ndarray) -> None:
+    """Systematic resampling of ``theta`` (d, N) and ``llh`` in place by the weights ``w``, then every
+    particle moved by the kernel ``factor @ e`` (``factor`` (d, d), ``e`` d standard normals drawn particle
+    by particle), reflected into ``bounds`` ((2, d): low, high). Draws one uniform, then d N normals into
+    ``theta_new`` (scratch, as are ``parent`` and ``llh_new``)."""
     n = w.shape[0]
     n_dim = theta.shape[0]
     systematic_parents(w, rng.random(), parent)
     for m in range(n):
         llh_new[m] = llh[parent[m]]
     llh[:] = llh_new
-    # the jittered copies (branch-free list, then branch-free loops), and their normals copy by copy
-    dup = parent_scratch
-    n_dup = 0
-    for m in range(1, n):
-        dup[n_dup] = m
-        n_dup += parent[m] == parent[m - 1]
     normals = theta_new.ravel()
-    for j in range(n_dup * n_dim):
+    for j in range(n * n_dim):
         normals[j] = rng.standard_normal()
     row_new = llh_new  # free again: llh is done
     for d in range(n_dim):
         row = theta[d]
+        lo, hi = bounds[0, d], bounds[1, d]
         for m in range(n):
-            row_new[m] = row[parent[m]]
-        lo, hi, s = bounds[0, d], bounds[1, d], sd[d]
-        for j in range(n_dup):
-            m = dup[j]
-            v = row_new[m] + s * normals[j * n_dim + d]
+            s = 0.0
+            for k in range(n_dim):
+                s += factor[d, k] * normals[m * n_dim + k]
+            v = row[parent[m]] + s
             v = 2.0 * lo - v if v < lo else (2.0 * hi - v if v > hi else v)
             row_new[m] = lo if v < lo else (hi if v > hi else v)
         row[:] = row_new
@@ -302,8 +350,8 @@ class ParticleBelief:
             raise ValueError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got {likelihood!r}")
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        for name, ok in (("miss_probability", 0 < search.miss_probability <= 1), ("roughening", search.roughening >= 0),
-                         ("roughening_floor", search.roughening_floor > 0), ("n_particles", search.n_particles >= 1)):
+        for name, ok in (("miss_probability", 0 < search.miss_probability <= 1), ("n_particles", search.n_particles >= 1),
+                         ("kernel_bandwidth", search.kernel_bandwidth >= 0)):
             if not ok:
                 raise ValueError(f"search.{name} out of range: {getattr(search, name)!r}")
         n = search.n_particles
@@ -319,7 +367,7 @@ class ParticleBelief:
         self._rng = rng
         self._bounds = np.array([search.prior_x_m, search.prior_y_m, search.prior_q_gps, search.prior_dy_m2ps,
                                  search.prior_dz_m2ps], dtype=np.float64).T.copy()
-        self._floor_sd = search.roughening_floor * (self._bounds[1] - self._bounds[0])
+        self._bandwidth = search.kernel_bandwidth * optimal_bandwidth(n, 5)
         self._theta = np.empty((5, n))
         for d in range(5):
             self._theta[d] = rng.uniform(self._bounds[0, d], self._bounds[1, d], n)
@@ -338,10 +386,13 @@ class ParticleBelief:
         self._llh = np.zeros(n)
         self._state = np.array([0.0, float(n), float(n)])
         self._parent = np.empty(n, dtype=np.int64)
-        self._dup = np.empty(n, dtype=np.int64)
         self._theta_new = np.empty((5, n))
         self._llh_new = np.empty(n)
-        self._sd = np.empty(5)
+        self._mean = np.empty(5)
+        self._kernel_w = np.empty(n)
+        self.kernel_beta = 1.0
+        """The tempering of the weights behind the last regularisation kernel (1: the weights as they were)."""
+        self._cov = np.empty((5, 5))
         p = self._plume  # the arrays are only ever changed in place: their tuple is built once
         self._update_args = (par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo, p.pack, p.thin_i, p.thick_i,
                              self._logw, self._w, self._llh, self._state)
@@ -437,9 +488,11 @@ class ParticleBelief:
         return True
 
     def _resample(self) -> None:
-        jitter_scales(self._theta, self._w, self.search.roughening, self._floor_sd, self._sd)
-        resample(self._theta, self._llh, self._w, self._rng, self._sd, self._bounds, self._parent, self._dup,
-                 self._theta_new, self._llh_new)
+        self.kernel_beta = kernel_weights(self._logw, self._ess_min, self._kernel_w)
+        weighted_moments(self._theta, self._kernel_w, self._mean, self._cov)
+        factor = kernel_factor(self._cov, self._bandwidth)
+        resample(self._theta, self._llh, self._w, self._rng, factor, self._bounds, self._parent, self._theta_new,
+                 self._llh_new)
         self._plume.set_particles(self._theta)
         self._logw[:] = 0.0
         self._w[:] = 1.0

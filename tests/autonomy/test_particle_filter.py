@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 
 from autonomy.belief import ParticleBelief, concentration, concentration_reference, estimate_mean, uncertainty_m
-from autonomy.belief.particle_filter import DENSE_FRACTION, jitter_scales, resample
+from autonomy.belief.particle_filter import (
+    DENSE_FRACTION,
+    kernel_factor,
+    kernel_weights,
+    optimal_bandwidth,
+    resample,
+    weighted_moments,
+)
 from autonomy.config import SearchParams
 from tests.support.transects import zigzag
 
@@ -65,23 +72,35 @@ def test_update_kernel_matches_numpy_reference(likelihood):
 
 
 def reference_resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator,
-                       sd: np.ndarray, bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                       factor: np.ndarray, bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = w.size
     cum = np.cumsum(w)
     targets = (rng.random() + np.arange(n)) * (cum[-1] / n)
     parent = np.minimum(np.searchsorted(cum, targets, side="left"), np.flatnonzero(w > 0)[-1])
-    new = theta[:, parent].copy()
-    for m in range(1, n):
-        if parent[m] == parent[m - 1]:
-            for d in range(theta.shape[0]):
-                lo, hi = bounds[:, d]
-                v = new[d, m] + sd[d] * rng.standard_normal()
-                v = 2 * lo - v if v < lo else (2 * hi - v if v > hi else v)
-                new[d, m] = min(max(v, lo), hi)
-    return new, llh[parent]
+    normals = np.array([rng.standard_normal() for _ in range(n * theta.shape[0])]).reshape(n, theta.shape[0])
+    new = theta[:, parent] + factor @ normals.T
+    lo, hi = bounds[0][:, None], bounds[1][:, None]
+    new = np.where(new < lo, 2 * lo - new, np.where(new > hi, 2 * hi - new, new))
+    return np.clip(new, lo, hi), llh[parent]
 
 
-def test_resample_kernel_matches_numpy_reference_bit_for_bit():
+def test_regularisation_kernel_is_the_weighted_covariance_times_the_bandwidth():
+    rng = np.random.default_rng(3)
+    theta = rng.normal(size=(5, 4000)) * np.array([[10.0], [3.0], [100.0], [0.05], [0.02]])
+    theta[1] += 0.5 * theta[0]  # correlated x_s, y_s
+    theta[4] = 0.01  # a component with no spread at all
+    w = rng.random(4000)
+    mean, cov = np.empty(5), np.empty((5, 5))
+    weighted_moments(theta, w, mean, cov)
+    np.testing.assert_allclose(mean, theta @ w / w.sum(), rtol=1e-12)
+    np.testing.assert_allclose(cov, np.cov(theta, aweights=w, bias=True), rtol=1e-9, atol=1e-18)
+    factor = kernel_factor(cov, 0.4)
+    np.testing.assert_allclose(factor @ factor.T, 0.16 * cov, rtol=1e-9, atol=1e-15)
+    assert np.abs(factor[4]).max() < 1e-15  # no spread, no jitter (but round-off)
+    assert optimal_bandwidth(5000, 5) == pytest.approx((4 / 35000) ** (1 / 9)) and 0.36 < optimal_bandwidth(5000, 5) < 0.37
+
+
+def test_resample_kernel_matches_numpy_reference():
     rng = np.random.default_rng(8)
     n = 3000
     bounds = np.array([[50.0, -15.0, 0.01, 0.001, 0.001], [200.0, 15.0, 1000.0, 0.2, 0.2]])
@@ -90,18 +109,34 @@ def test_resample_kernel_matches_numpy_reference_bit_for_bit():
     w = rng.random(n) ** 30
     w[:10] = 0.0
     w[-7:] = 0.0  # trailing zero weights must never be picked
-    sd = np.empty(5)
-    jitter_scales(theta, w, 0.5, np.full(5, 1e-6), sd)
-    mean = theta @ w / w.sum()
-    np.testing.assert_allclose(sd, 0.5 * np.sqrt(((theta - mean[:, None]) ** 2) @ w / w.sum()), rtol=1e-12)
-    sd *= 20.0  # large jitters reach the reflecting bounds
-    ref_theta, ref_llh = reference_resample(theta, llh, w, copy.deepcopy(rng), sd, bounds)
+    mean, cov = np.empty(5), np.empty((5, 5))
+    weighted_moments(theta, w, mean, cov)
+    factor = kernel_factor(cov, 3.0)  # large jitters reach the reflecting bounds
+    ref_theta, ref_llh = reference_resample(theta, llh, w, copy.deepcopy(rng), factor, bounds)
     got_theta, got_llh = theta.copy(), llh.copy()
-    resample(got_theta, got_llh, w, rng, sd, bounds, np.empty(n, np.int64), np.empty(n, np.int64), np.empty((5, n)),
-             np.empty(n))
-    assert np.array_equal(got_theta, ref_theta) and np.array_equal(got_llh, ref_llh)
+    resample(got_theta, got_llh, w, rng, factor, bounds, np.empty(n, np.int64), np.empty((5, n)), np.empty(n))
+    np.testing.assert_allclose(got_theta, ref_theta, rtol=1e-12, atol=1e-12)
+    assert np.array_equal(got_llh, ref_llh)
     assert np.all(got_theta >= bounds[0][:, None]) and np.all(got_theta <= bounds[1][:, None])
     assert not np.isin(llh[w == 0], got_llh).any()
+    inside = got_theta[0][(got_theta[0] > bounds[0, 0]) & (got_theta[0] < bounds[1, 0])]
+    assert np.unique(inside).size == inside.size  # every particle moved, not only the duplicates
+
+
+def test_a_sharp_likelihood_does_not_collapse_the_cloud_to_a_point():
+    """Issue 15: with sigma_m 20 times below Table 1's every detection leaves a handful of particles; the
+    kernel, as wide as the weighted cloud, keeps a spread proportionate to the belief, not millimetres."""
+    search = replace(SEARCH, sigma_m_gpm3=0.5)
+    b = ParticleBelief(search, rng=np.random.default_rng(2), **GEO)
+    truth = np.array([120.0, 0.0, 100.0, 0.05, 0.03])
+    path = zigzag(60.0, 118.0)
+    for (x, y), z in zip(path, plume_readings(path, truth, 0.2, seed=3), strict=True):
+        b.update(x, y, z)
+    assert b.n_resamples > 20
+    assert np.unique(b.particles[:, 0]).size > b.n_particles // 2
+    assert np.unique(b.particles[:, 1]).size > b.n_particles // 2
+    error = math.dist(estimate_mean(b)[:2], truth[:2])
+    assert error < 3.0 and uncertainty_m(b) > 0.1 * error  # not confidently somewhere else
 
 
 def test_zigzag_through_a_known_plume_finds_the_source():
@@ -148,7 +183,7 @@ def test_weights_stay_finite_for_ten_thousand_updates():
             assert np.all(np.isfinite(w)) and w.sum() == pytest.approx(1.0) and b.ess >= 1.0
     assert b.n_rejected == bad and b.n_updates == 10_000 - bad
     assert np.all(np.isfinite(b.weights)) and np.all(np.isfinite(b.particles))
-    assert np.unique(b.particles[:, 0]).size > 100  # roughening: the cloud never collapses to a point
+    assert np.unique(b.particles[:, 0]).size > 100  # regularisation: the cloud never collapses to a point
 
 
 def test_long_runs_of_zeros_keep_the_cloud_spread():
@@ -251,3 +286,18 @@ def test_intermittent_likelihood_bounds_the_cost_of_a_missed_filament():
     b.set_particles(theta)
     b.update(x, y, c[1])  # particle 0's filament, particle 1's mean
     assert b.log_likelihoods[0] > 1.0 > 0.0 > b.log_likelihoods[1] >= math.log(0.8)
+
+
+def test_kernel_weights_flatten_a_degenerate_cloud_to_the_resampling_threshold():
+    logw = np.zeros(1000)
+    logw[0] = 0.0
+    logw[1:] = -800.0  # one particle holds all the weight
+    out = np.empty(1000)
+    beta = kernel_weights(logw, 500.0, out)
+    assert 0.0 < beta < 1.0
+    ess = out.sum() ** 2 / (out**2).sum()
+    assert 500.0 <= ess < 505.0
+    spread = np.zeros(1000)
+    spread[:600] = -0.001  # already enough effective particles: the weights as they are
+    assert kernel_weights(spread, 500.0, out) == 1.0
+    np.testing.assert_allclose(out, np.exp(spread - spread.max()))

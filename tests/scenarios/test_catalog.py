@@ -16,7 +16,7 @@ S1_TEXT = (catalog.BUILTIN_DIR / "s1.toml").read_text()
 
 def test_builtin_catalog_has_the_paper_scenarios():
     ids = {s.id for s in catalog.list_scenarios()}
-    assert {"s1-v1", "s2-v1", "s3-v1", "mondego-v3"} <= ids
+    assert {"s1-v1", "s2-v1", "s3-v1", "mondego-v4"} <= ids
 
 
 def test_table1_values_reach_the_search_parameters():
@@ -34,7 +34,7 @@ def test_table1_values_reach_the_search_parameters():
 
 
 def test_mondego_describes_the_field_site():
-    s = catalog.load_scenario("mondego-v3")
+    s = catalog.load_scenario("mondego-v4")
     d = s.domain
     assert (d.x_max_m - d.x_min_m, d.y_max_m - d.y_min_m, d.depth_m) == (100.0, 60.0, 2.0)
     assert (s.flow.speed_min_mps, s.flow.speed_max_mps) == (1.0, 2.0)
@@ -42,7 +42,7 @@ def test_mondego_describes_the_field_site():
     assert s.source.exclusion_radius_m == 2.0
     assert 35.0 <= s.source.x_m - s.start.x_m <= 45.0
     assert s.search.likelihood == "gaussian" and s.search.sigma_m_gpm3 == 0.5  # matched to the site's readings
-    assert s.search.roughening_floor == 0.05  # keeps the sharp likelihood from emptying the cloud
+    assert s.search.kernel_bandwidth == catalog.load_scenario("s1").search.kernel_bandwidth  # one rule everywhere
 
 
 def test_scenarios_are_frozen():

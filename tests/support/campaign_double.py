@@ -10,8 +10,11 @@ from __future__ import annotations
 def run(scenario, strategy, seed, mode):
     rng = seed.generator("plume")
     distance = float(rng.uniform(50, 300)) * (1.0 if strategy == "hybrid" else 1.3)
+    success = bool(rng.random() < 0.8)
     return {
-        "success": bool(rng.random() < 0.8),
+        "success": success,
+        "outcome": "declared" if success else "time_cap",
+        "localisation_error_m": 1.0,
         "search_time_s": distance / 0.5,
         "travelled_distance_m": distance,
         "distance_ratio": distance / 80.0,
