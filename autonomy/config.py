@@ -56,10 +56,11 @@ class SearchParams:
                                           + " (gaussian: the paper's)")
     )
     kernel_bandwidth: float = field(
-        default=1.0, metadata=spec("regularisation after resampling: every particle moves by a Gaussian kernel "
-                                   "whose covariance is the cloud's own weighted covariance times h^2, h this "
-                                   "multiple of the optimal bandwidth (4 / (N (d + 2)))^(1 / (d + 4)) "
-                                   "(the regularised particle filter; 0: no regularisation)", "", min=0, max=5)
+        default=0.5, metadata=spec("regularisation after resampling: every copy p becomes a p + (1 - a) m + h L e "
+                                   "with m, L L^T the cloud's own weighted mean and covariance, h this multiple "
+                                   "of the optimal bandwidth (4 / (N (d + 2)))^(1 / (d + 4)) and a = sqrt(1 - h^2) "
+                                   "(regularised particle filter with Liu-West shrinkage; 0: none). 0.5: half "
+                                   "the optimal bandwidth, advised for multimodal densities", "", min=0, max=5)
     )
 
     def __post_init__(self) -> None:
@@ -89,6 +90,11 @@ class StrategyParams:
     crossflow_angle_deg: float = field(
         default=80.0, metadata=spec("deviation gamma of the crossflow vector from the source direction", "deg",
                                     gt=0, max=180)
+    )
+    crossflow_angle_min_deg: float = field(
+        default=80.0, metadata=spec("Hybrid: the crossflow deviation as the belief converges; gamma_t = gamma_min + "
+                                   "(gamma - gamma_min) U_t / U_1 (equal to crossflow_angle_deg: gamma fixed)",
+                                   "deg", gt=0, max=180)
     )
     contact_hold_s: float = field(
         default=10.0, metadata=spec("contact with the plume lasts this long after the newest detection: a shorter "

@@ -23,10 +23,13 @@ vectorised pass, to the same numbers), their sums kept for the normalisation and
 size, and the cloud is re-based on its largest log-weight only when the weights drift towards overflow
 or underflow ("lazy normalisation"). When the effective sample size falls
 below ``resample_ess_fraction * N`` the cloud is resampled systematically and regularised as in the
-regularised particle filter (Musso, Oudjane and Le Gland 2001): every particle is moved by a draw
-from a Gaussian kernel whose covariance is the weighted cloud's own covariance times h^2, with h
-``kernel_bandwidth`` times the optimal bandwidth for N particles in 5 dimensions (0.365 for N =
-5000), reflected into the prior box. When one reading has left fewer effective particles than the
+regularised particle filter (Musso, Oudjane and Le Gland 2001) with Liu and West's (2001) shrinkage:
+every copy of a particle p becomes ``a p + (1 - a) m + h L e``, m and L L^T the weighted cloud's own
+mean and covariance, e standard normals, h ``kernel_bandwidth`` (0.5, as advised for multimodal
+densities) times the optimal bandwidth for a Gaussian density from N particles in 5 dimensions
+(0.365 for N = 5000) and a = sqrt(1 - h^2), so that the new cloud has the
+old one's mean and covariance (a plain kernel would widen it by 1 + h^2 at every resampling, and
+resampling follows most detections), reflected into the prior box. When one reading has left fewer effective particles than the
 resampling threshold (in the extreme, one particle with all the weight and a covariance of zero) the
 covariance is taken with the weights tempered, ``w^beta``, until they count that many
 (:func:`kernel_weights`). The jitter is as wide as the belief itself, whatever the
@@ -306,12 +309,13 @@ def kernel_factor(cov: np.ndarray, bandwidth: float) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy")
-def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator, factor: np.ndarray,
-             bounds: np.ndarray, parent: np.ndarray, theta_new: np.ndarray, llh_new: np.ndarray) -> None:
-    """Systematic resampling of ``theta`` (d, N) and ``llh`` in place by the weights ``w``, then every
-    particle moved by the kernel ``factor @ e`` (``factor`` (d, d), ``e`` d standard normals drawn particle
-    by particle), reflected into ``bounds`` ((2, d): low, high). Draws one uniform, then d N normals into
-    ``theta_new`` (scratch, as are ``parent`` and ``llh_new``)."""
+def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator, shrink: float,
+             mean: np.ndarray, factor: np.ndarray, bounds: np.ndarray, parent: np.ndarray, theta_new: np.ndarray,
+             llh_new: np.ndarray) -> None:
+    """Systematic resampling of ``theta`` (d, N) and ``llh`` in place by the weights ``w``; every copy of a
+    parent p becomes ``shrink p + (1 - shrink) mean + factor @ e`` (``mean`` (d,), ``factor`` (d, d), ``e``
+    d standard normals drawn particle by particle), reflected into ``bounds`` ((2, d): low, high). Draws
+    one uniform, then d N normals into ``theta_new`` (scratch, as are ``parent`` and ``llh_new``)."""
     n = w.shape[0]
     n_dim = theta.shape[0]
     systematic_parents(w, rng.random(), parent)
@@ -329,7 +333,7 @@ def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.G
             s = 0.0
             for k in range(n_dim):
                 s += factor[d, k] * normals[m * n_dim + k]
-            v = row[parent[m]] + s
+            v = shrink * row[parent[m]] + (1.0 - shrink) * mean[d] + s
             v = 2.0 * lo - v if v < lo else (2.0 * hi - v if v > hi else v)
             row_new[m] = lo if v < lo else (hi if v > hi else v)
         row[:] = row_new
@@ -367,7 +371,8 @@ class ParticleBelief:
         self._rng = rng
         self._bounds = np.array([search.prior_x_m, search.prior_y_m, search.prior_q_gps, search.prior_dy_m2ps,
                                  search.prior_dz_m2ps], dtype=np.float64).T.copy()
-        self._bandwidth = search.kernel_bandwidth * optimal_bandwidth(n, 5)
+        self._bandwidth = min(search.kernel_bandwidth * optimal_bandwidth(n, 5), 1.0)
+        self._shrink = math.sqrt(1.0 - self._bandwidth**2)  # Liu-West: the kernel keeps the cloud's covariance
         self._theta = np.empty((5, n))
         for d in range(5):
             self._theta[d] = rng.uniform(self._bounds[0, d], self._bounds[1, d], n)
@@ -491,8 +496,8 @@ class ParticleBelief:
         self.kernel_beta = kernel_weights(self._logw, self._ess_min, self._kernel_w)
         weighted_moments(self._theta, self._kernel_w, self._mean, self._cov)
         factor = kernel_factor(self._cov, self._bandwidth)
-        resample(self._theta, self._llh, self._w, self._rng, factor, self._bounds, self._parent, self._theta_new,
-                 self._llh_new)
+        resample(self._theta, self._llh, self._w, self._rng, self._shrink, self._mean, factor, self._bounds,
+                 self._parent, self._theta_new, self._llh_new)
         self._plume.set_particles(self._theta)
         self._logw[:] = 0.0
         self._w[:] = 1.0

@@ -105,7 +105,7 @@ KEYS: dict[str, tuple[str, Callable[[], Any]]] = {
     "state/parameters": ("belief-derived parameters of the decision being taken (BeliefParameters)", lambda: None),
     "state/summary": ("belief summary of the decision being taken", lambda: None),
     "state/crossflow_sign": ("sign of the last crossflow deviation (0: none yet)", lambda: 0),
-    "state/u1_m": ("U_t at the first Fast-Cognitive decision (alpha = U_t / U_1)", lambda: math.nan),
+    "state/u1_m": ("U_t at the first decision after the plume search (alpha = U_t / U_1)", lambda: math.nan),
     "state/declared": ("the declared source position, once declared", lambda: None),
     "state/failure": ("why the mission failed, if it did", lambda: None),
     "plan": ("the goal being followed (Plan) or None", lambda: None),
@@ -507,9 +507,11 @@ class Decide(OslBehaviour):
 
 class DeriveParameters(OslBehaviour):
     """The deliberative branch's first step: the belief summary at the agent (kept for the decision
-    record) and the parameters the decisions use."""
+    record) and the parameters the decisions use; at the first decision, U_1 (the uncertainty
+    alpha = U_t / U_1 is measured against)."""
 
-    WRITES = ("state/summary", "state/parameters")
+    READS = ("state/u1_m",)
+    WRITES = ("state/summary", "state/parameters", "state/u1_m")
     PORTS = ("helm", "belief")
 
     def __init__(self, *, namespace: str = NAMESPACE) -> None:
@@ -520,7 +522,14 @@ class DeriveParameters(OslBehaviour):
         summary = metrics.summary(self.belief, x, y)
         self.bb.set("state/summary", summary)
         self.bb.set("state/parameters", parameters_from_summary(summary))
+        if math.isnan(self.bb.get("state/u1_m")):
+            self.bb.set("state/u1_m", float(summary.uncertainty_m))
         return Status.SUCCESS
+
+
+def uncertainty_ratio(uncertainty_m: float, u1_m: float) -> float:
+    """alpha = U_t / U_1, clipped to [0, 1] (0 when U_1 is 0)."""
+    return min(max(uncertainty_m / u1_m, 0.0), 1.0) if u1_m > 0 else 0.0
 
 
 def parameters_from_summary(summary: Any) -> BeliefParameters:
@@ -548,6 +557,29 @@ class EllipseFlown(Condition):
         due: Due | None = self.bb.get("state/due")
         return (plan is not None and plan.behaviour is Behaviour.DECLARATION and due is not None
                 and due.trigger in (Trigger.ARRIVAL, Trigger.TIMEOUT))
+
+
+class RefinedBeliefConverged(Condition):
+    """After the ellipse: the refined belief still meets the declaration condition, U_t < theta_1, and its
+    estimate still lies inside the ellipse just flown (the ellipse surrounded the source it refined). If
+    not, the ellipse's readings moved or widened the belief and the search goes on."""
+
+    READS = ("plan", "state/parameters")
+    PORTS = ("helm", "record")
+
+    def __init__(self, search: SearchParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Refined Belief Converged?", namespace=namespace)
+        self.search = search
+
+    def check(self) -> bool:
+        p: BeliefParameters = self.bb.get("state/parameters")
+        if not p.uncertainty_m < self.search.theta1_m:
+            return False
+        ellipse = self.record[self.bb.get("plan").decision].detail
+        along, across = moves.flow_coordinates((p.estimate_m[0] - ellipse["centre_x_m"],
+                                                p.estimate_m[1] - ellipse["centre_y_m"]),
+                                               self.search.flow_direction_rad)
+        return (along / ellipse["r_along_m"]) ** 2 + (across / ellipse["r_across_m"]) ** 2 <= 1.0
 
 
 class DeclareSource(OslBehaviour):
@@ -608,7 +640,8 @@ class DeclarationEllipse(Decide):
         r_across = max(self.params.ellipse_scale * across, self.params.ellipse_min_radius_m)
         waypoints = moves.ellipse_waypoints(p.estimate_m, r_along, r_across, phi, self.params.ellipse_points,
                                             self.helm.position_m())
-        return Move(waypoints, {"r_along_m": r_along, "r_across_m": r_across, "uncertainty_m": p.uncertainty_m})
+        return Move(waypoints, {"r_along_m": r_along, "r_across_m": r_across, "uncertainty_m": p.uncertainty_m,
+                                "centre_x_m": p.estimate_m[0], "centre_y_m": p.estimate_m[1]})
 
 
 class BeliefConverged(Condition):
@@ -649,7 +682,9 @@ class ApproachEstimate(Decide):
 
 class RecoveryConditions(Condition):
     """The agent within theta_2 of the estimate while U_t > theta_1 (a sign of belief divergence), and
-    a remembered detection not yet revisited lies farther than theta_2 away."""
+    a remembered detection lies farther than theta_2 away and farther than theta_1 from every place
+    already revisited (theta_1, the uncertainty the belief must reach to declare, is the resolution at
+    which two detections are the same place)."""
 
     READS = ("state/parameters", "state/memory", "state/revisited")
 
@@ -663,22 +698,29 @@ class RecoveryConditions(Condition):
         if moves.distance_m(here, p.estimate_m) >= self.search.theta2_m or p.uncertainty_m <= self.search.theta1_m:
             return False
         return best_contact(self.bb.get("state/memory"), self.bb.get("state/revisited"), here,
-                            self.search.theta2_m) is not None
+                            self.search.theta2_m, self.search.theta1_m) is not None
 
 
-def best_contact(memory: list[Contact], revisited: set[int], here: Point, min_distance_m: float) -> int | None:
-    """Index of the strongest remembered detection not yet revisited and farther than ``min_distance_m``."""
+def best_contact(memory: list[Contact], revisited: set[int], here: Point, min_distance_m: float,
+                 visited_radius_m: float) -> int | None:
+    """Index of the strongest remembered detection farther than ``min_distance_m`` from ``here`` and
+    farther than ``visited_radius_m`` from every detection already revisited. Detections keep coming
+    while the agent flies back and forth, so marking only the revisited one would let new detections
+    at the same places refill the memory, and Memory Recovery would loop (issue 15: one S3 run
+    alternated v_e and recovery 138 times until the time cap); a place is revisited once."""
+    visited = [memory[i].position_m for i in revisited]
     best, best_c = None, -math.inf
     for i, contact in enumerate(memory):
-        if i in revisited or moves.distance_m(here, contact.position_m) <= min_distance_m:
+        if contact.concentration_gpm3 <= best_c or moves.distance_m(here, contact.position_m) <= min_distance_m:
             continue
-        if contact.concentration_gpm3 > best_c:
-            best, best_c = i, contact.concentration_gpm3
+        if any(moves.distance_m(v, contact.position_m) <= visited_radius_m for v in visited):
+            continue
+        best, best_c = i, contact.concentration_gpm3
     return best
 
 
 class ReturnToContact(Decide):
-    """Memory Recovery: go back to the strongest remembered detection not yet revisited."""
+    """Memory Recovery: go back to the strongest remembered detection at a place not yet revisited."""
 
     behaviour = Behaviour.RECOVERY
     READS = (*Decide.READS, "state/memory")
@@ -689,7 +731,7 @@ class ReturnToContact(Decide):
 
     def decide(self) -> Move | None:
         memory, revisited = self.bb.get("state/memory"), self.bb.get("state/revisited")
-        index = best_contact(memory, revisited, self.helm.position_m(), self.search.theta2_m)
+        index = best_contact(memory, revisited, self.helm.position_m(), self.search.theta2_m, self.search.theta1_m)
         if index is None:
             return None
         self.bb.set("state/revisited", revisited | {index})
@@ -700,11 +742,13 @@ class ReturnToContact(Decide):
 
 def declaration_branch(search: SearchParams, params: StrategyParams, namespace: str, *,
                        approach: bool = False) -> py_trees.behaviour.Behaviour:
-    """? Source Declaration: declare once the ellipse is flown; start the ellipse when U_t < theta_1 near
-    the estimate; with ``approach``, go to the estimate when U_t < theta_1 away from it."""
+    """? Source Declaration: declare once the ellipse is flown if the refined belief still has U_t < theta_1
+    with its estimate inside the ellipse (otherwise the search goes on); start the ellipse when
+    U_t < theta_1 near the estimate; with ``approach``, go to the estimate when U_t < theta_1 away from it."""
     children = [
         py_trees.composites.Sequence("Declare", memory=False, children=[
-            EllipseFlown(namespace=namespace), DeclareSource(namespace=namespace)]),
+            EllipseFlown(namespace=namespace), RefinedBeliefConverged(search, namespace=namespace),
+            DeclareSource(namespace=namespace)]),
         py_trees.composites.Sequence("Refine", memory=False, children=[
             DeclarationConditions(search, namespace=namespace),
             DeclarationEllipse(search, params, namespace=namespace)]),

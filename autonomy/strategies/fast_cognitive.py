@@ -7,8 +7,6 @@ longer of the two, crossflow otherwise.
 
 from __future__ import annotations
 
-import math
-
 import py_trees
 
 from autonomy.config import SearchParams, StrategyParams
@@ -22,6 +20,7 @@ from autonomy.strategies.behaviours import (
     plume_search_branch,
     reactive_branch,
     recovery_branch,
+    uncertainty_ratio,
 )
 from autonomy.strategies.records import Behaviour
 
@@ -31,18 +30,14 @@ class FastCognitiveVector(Decide):
 
     behaviour = Behaviour.CROSSFLOW
     READS = (*Decide.READS, "state/crossflow_sign", "state/u1_m")
-    WRITES = (*Decide.WRITES, "state/crossflow_sign", "state/u1_m")
+    WRITES = (*Decide.WRITES, "state/crossflow_sign")
 
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
         super().__init__("Fast-Cognitive Vector v_t", search, params, namespace=namespace)
 
     def decide(self) -> Move:
         p, here, flow = self.parameters, self.helm.position_m(), self.search.flow_direction_rad
-        u1 = self.bb.get("state/u1_m")
-        if math.isnan(u1):
-            u1 = p.uncertainty_m
-            self.bb.set("state/u1_m", u1)
-        alpha = min(max(p.uncertainty_m / u1, 0.0), 1.0) if u1 > 0 else 0.0
+        alpha = uncertainty_ratio(p.uncertainty_m, self.bb.get("state/u1_m"))
         sign = next_crossflow_sign(self.bb.get("state/crossflow_sign"), here, p, flow)
         self.bb.set("state/crossflow_sign", sign)
         goal, length, angle = moves.fast_cognitive_goal(here, p.estimate_m, p.plume_width_m, p.far_edge_distance_m,

@@ -36,6 +36,7 @@ from autonomy.strategies.behaviours import (
     plume_search_branch,
     reactive_branch,
     recovery_branch,
+    uncertainty_ratio,
 )
 from autonomy.strategies.moves import Point
 from autonomy.strategies.records import Behaviour
@@ -64,7 +65,7 @@ class CrossflowVector(Decide):
 
     behaviour = Behaviour.CROSSFLOW
     WRITES = (*Decide.WRITES, "state/crossflow_sign")
-    READS = (*Decide.READS, "state/crossflow_sign")
+    READS = (*Decide.READS, "state/crossflow_sign", "state/u1_m")
 
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
         super().__init__("Crossflow Vector v_x", search, params, namespace=namespace)
@@ -86,8 +87,10 @@ class CrossflowVector(Decide):
                               "far_edge_distance_m": p.far_edge_distance_m})
 
     def _goal(self, here: Point, sign: int) -> tuple[Point, float, float]:
-        return moves.crossflow_goal(here, self.parameters.estimate_m, self.parameters.far_edge_distance_m, sign,
-                                    self.search.flow_direction_rad, self.params)
+        p = self.parameters
+        gamma = moves.crossflow_angle_deg(uncertainty_ratio(p.uncertainty_m, self.bb.get("state/u1_m")), self.params)
+        return moves.crossflow_goal(here, p.estimate_m, p.far_edge_distance_m, sign, self.search.flow_direction_rad,
+                                    self.params, gamma)
 
     def _outside_m(self, point: Point) -> float:
         """How far ``point`` lies outside the crossflow band (0 inside)."""

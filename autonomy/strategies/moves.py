@@ -78,9 +78,16 @@ def side_of(position: Point, heading_rad: float, point: Point) -> int:
 
 def source_directed_step_m(position: Point, estimate: Point, plume_width_m: float, params: StrategyParams) -> float:
     """|v_e|: ``source_step_sigmas`` times the estimated plume width sigma_y, clamped, and not past the
-    estimate by more than the minimum step (so that the agent arrives at the estimate)."""
+    estimate by more than the minimum step (so that the agent arrives at the estimate). Where the
+    belief gives no width (the agent level with or upstream of the estimated source, where the modelled
+    plume does not reach: sigma_y = 0 or undefined) the step goes to the estimate (at most ``max_step_m``):
+    a step of the minimum length there would be repeated every metre, each reading at nearly the same
+    place fed to the belief as if it were new."""
+    to_estimate = distance_m(position, estimate)
+    if not plume_width_m > 0:
+        return clamp_step(to_estimate, params)
     length = clamp_step(params.source_step_sigmas * plume_width_m, params)
-    return min(length, max(distance_m(position, estimate), params.min_step_m))
+    return min(length, max(to_estimate, params.min_step_m))
 
 
 def source_directed_goal(position: Point, estimate: Point, plume_width_m: float, flow_direction_rad: float,
@@ -92,15 +99,24 @@ def source_directed_goal(position: Point, estimate: Point, plume_width_m: float,
 
 
 def crossflow_goal(position: Point, estimate: Point, far_edge_distance_m: float, sign: int,
-                   flow_direction_rad: float, params: StrategyParams) -> tuple[Point, float, float]:
+                   flow_direction_rad: float, params: StrategyParams,
+                   gamma_deg: float | None = None) -> tuple[Point, float, float]:
     """v_x = l_x (cos alpha_x, sin alpha_x), alpha_x = alpha_e + sign * gamma, l_x the distance to the
-    farther estimated plume boundary (clamped): the goal, l_x and alpha_x."""
+    farther estimated plume boundary (clamped): the goal, l_x and alpha_x. gamma is ``gamma_deg``, by
+    default ``params.crossflow_angle_deg``."""
     if sign not in (-1, 1):
         raise ValueError(f"sign must be +1 or -1, got {sign!r}")
-    gamma = math.radians(params.crossflow_angle_deg)
+    gamma = math.radians(params.crossflow_angle_deg if gamma_deg is None else gamma_deg)
     angle = wrap_rad(source_angle_rad(position, estimate, flow_direction_rad) + sign * gamma)
     length = clamp_step(far_edge_distance_m, params)
     return leg(position, angle, length), length, angle
+
+
+def crossflow_angle_deg(alpha: float, params: StrategyParams) -> float:
+    """Hybrid's gamma_t: ``crossflow_angle_deg`` under the first decision's uncertainty (alpha = 1),
+    narrowing linearly to ``crossflow_angle_min_deg`` as the belief converges (alpha -> 0)."""
+    alpha = min(max(alpha, 0.0), 1.0)
+    return params.crossflow_angle_min_deg + (params.crossflow_angle_deg - params.crossflow_angle_min_deg) * alpha
 
 
 def fast_cognitive_goal(position: Point, estimate: Point, plume_width_m: float, far_edge_distance_m: float,

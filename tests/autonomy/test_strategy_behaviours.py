@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
+import numpy as np
 import pytest
 from py_trees.common import Status
 
+from autonomy.belief import ParticleBelief
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import behaviours as bh
 from autonomy.strategies.records import Behaviour, Trigger
@@ -331,22 +334,65 @@ def test_declaration_ellipse_is_aligned_with_the_flow_scaled_by_the_std_and_not_
     assert not p.preemptible and p.behaviour is Behaviour.DECLARATION and p.waypoints_m == d.waypoints_m
 
 
-def test_declare_source_after_the_ellipse():
+def after_the_ellipse(refined):
+    """A declaration branch whose ellipse (around (100, 0), radii 3 m along and 1 m across the flow) has
+    just been flown, the belief now ``refined``; returns the branch's status, the board and the ports."""
     board = mission_board()
-    board.set("state/parameters", crafted(estimate=(101.0, 0.5), u=2.0))
-    board.set("plan", plan(behaviour=Behaviour.DECLARATION, preemptible=False))
-    tree = bh.declaration_branch(SEARCH, PARAMS, bh.NAMESPACE)
     agent = KinematicAgent(99.0, 0.0)
     kw = ports(agent)
+    board.set("state/parameters", crafted(estimate=(100.0, 0.0), u=2.0))
+    ellipse = bh.DeclarationEllipse(SEARCH, PARAMS)
+    ellipse.setup(**kw)
+    board.set("state/due", bh.Due(Trigger.DETECTION, 0.0))
+    ellipse.tick_once()
+    assert kw["record"][-1].detail["r_along_m"] == pytest.approx(3.0)
+    tree = bh.declaration_branch(SEARCH, PARAMS, bh.NAMESPACE)
     for node in tree.iterate():
         node.setup(**kw)
+    board.set("state/parameters", refined)
     board.set("state/due", bh.Due(Trigger.ARRIVAL, 0.0))
     tree.tick_once()
-    assert tree.status == Status.SUCCESS
+    return tree.status, board, kw
+
+
+def test_declare_source_after_the_ellipse():
+    status, board, kw = after_the_ellipse(crafted(estimate=(101.0, 0.5), u=2.0))
+    assert status == Status.SUCCESS
     assert board.get("state/declared") == (101.0, 0.5)
     assert kw["record"].declaration.source_m == (101.0, 0.5)
     assert kw["record"].declaration.uncertainty_m == 2.0
-    assert len(kw["record"]) == 0  # declaring is not a movement decision
+    assert len(kw["record"]) == 1  # declaring is not a movement decision
+
+
+@pytest.mark.parametrize("refined", [crafted(estimate=(101.0, 0.5), u=6.0),  # U_t rose above theta_1
+                                     crafted(estimate=(104.0, 0.0), u=2.0),  # the estimate left the ellipse
+                                     crafted(estimate=(100.0, 1.5), u=2.0)])
+def test_no_declaration_when_the_ellipse_did_not_confirm_the_belief(refined):
+    """Issue 15: the declaration used to follow the ellipse whatever the ellipse's readings did to the belief."""
+    status, board, kw = after_the_ellipse(refined)
+    assert board.get("state/declared") is None and kw["record"].declaration is None
+    if math.dist(refined.estimate_m, (99.0, 0.0)) < SEARCH.theta2_m and refined.uncertainty_m < SEARCH.theta1_m:
+        # still converged and the agent near the new estimate: a new ellipse, around it
+        assert status == Status.SUCCESS and len(kw["record"]) == 2
+        assert (kw["record"][-1].detail["centre_x_m"], kw["record"][-1].detail["centre_y_m"]) == refined.estimate_m
+    else:
+        assert status == Status.FAILURE  # nothing of the branch applies: the search goes on
+
+
+def test_derive_parameters_keeps_the_first_decisions_uncertainty_as_u1():
+    board = mission_board()
+    node = bh.DeriveParameters()
+    belief = ParticleBelief(replace(SEARCH, n_particles=500), rng=np.random.default_rng(0), water_depth_m=3.0,
+                            sensor_depth_m=0.5, source_depth_m=0.5)
+    ready(node, KinematicAgent(60.0, 0.0), belief=belief)
+    node.tick_once()
+    u1 = board.get("state/u1_m")
+    assert u1 == pytest.approx(board.get("state/summary").uncertainty_m) and u1 > 0
+    board.set("state/u1_m", 123.0)
+    node.tick_once()
+    assert board.get("state/u1_m") == 123.0
+    assert bh.uncertainty_ratio(30.0, 60.0) == 0.5 and bh.uncertainty_ratio(90.0, 60.0) == 1.0
+    assert bh.uncertainty_ratio(1.0, 0.0) == 0.0
 
 
 def test_recovery_returns_to_the_strongest_unvisited_contact_farther_than_theta2():
@@ -368,6 +414,29 @@ def test_recovery_returns_to_the_strongest_unvisited_contact_farther_than_theta2
     node.tick_once()
     node.tick_once()
     assert node.status == Status.FAILURE  # memory exhausted: the selector falls through
+
+
+def test_recovery_revisits_a_place_once_whatever_new_detections_come_there():
+    """Issue 15: detections made while flying back refilled the memory, and recovery looped."""
+    board = mission_board()
+    board.set("state/parameters", crafted(estimate=(100.0, 0.0), u=8.0))
+    memory = [bh.Contact(1.0, (80.0, 0.0), 5.0)]
+    board.set("state/memory", memory)
+    agent = KinematicAgent(100.0, 1.0)
+    node = bh.ReturnToContact(SEARCH, PARAMS)
+    kw = decide_with(node, board, agent)
+    assert kw["record"][-1].goal_m == (80.0, 0.0)
+    memory += [bh.Contact(9.0, (81.0, 3.0), 7.0), bh.Contact(10.0, (60.0, 0.0), 1.5)]  # near, and far from, it
+    cond = bh.RecoveryConditions(SEARCH)
+    ready(cond, agent)
+    cond.tick_once()
+    assert cond.status == Status.SUCCESS
+    node.tick_once()
+    assert kw["record"][-1].goal_m == (60.0, 0.0)  # the stronger 7.0 is at a place already revisited
+    memory.append(bh.Contact(11.0, (60.5, -1.0), 9.0))
+    cond.tick_once()
+    node.tick_once()
+    assert cond.status == Status.FAILURE and node.status == Status.FAILURE
 
 
 @pytest.mark.parametrize(("position", "u"), [((100.0, 1.0), 3.0), ((95.0, 0.0), 8.0)])

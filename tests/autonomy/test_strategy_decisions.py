@@ -104,8 +104,9 @@ def test_fast_cognitive_starts_exploring_and_blends_towards_the_source_as_uncert
     board = mission_board()
     node = fast_cognitive.FastCognitiveVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)
     agent = KinematicAgent(90.0, 0.0)
+    board.set("state/u1_m", 20.0)  # what DeriveParameters keeps at the first decision
     first = decide(node, agent, board, crafted(u=20.0, far_d=10.0))
-    assert first.detail["alpha"] == 1.0 and board.get("state/u1_m") == 20.0
+    assert first.detail["alpha"] == 1.0
     assert first.behaviour is Behaviour.CROSSFLOW
     alpha_e = math.atan2(2.0, 10.0)
     assert heading_and_length(first)[0] == pytest.approx(alpha_e - GAMMA)  # towards the far edge

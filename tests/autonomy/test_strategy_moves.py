@@ -41,7 +41,14 @@ def test_source_directed_step_is_clamped_and_stops_at_the_estimate():
     assert moves.source_directed_step_m((0, 0), (100, 0), 50.0, P) == P.max_step_m
     assert moves.source_directed_step_m((0, 0), (4, 0), 5.0, P) == pytest.approx(4.0)  # not past the estimate
     assert moves.source_directed_step_m((0, 0), (0.2, 0), 5.0, P) == P.min_step_m  # but at least the minimum
-    assert moves.source_directed_step_m((0, 0), (100, 0), math.nan, P) == P.min_step_m
+    assert moves.source_directed_step_m((0, 0), (100, 0), math.nan, P) == P.max_step_m
+
+
+def test_source_directed_step_without_a_plume_width_goes_to_the_estimate():
+    """Issue 15: upstream of the estimate sigma_y = 0, and the step used to be the 1 m minimum, repeated."""
+    assert moves.source_directed_step_m((0, 0), (8, 0), 0.0, P) == pytest.approx(8.0)
+    assert moves.source_directed_step_m((0, 0), (80, 0), 0.0, P) == P.max_step_m
+    assert moves.source_directed_step_m((0, 0), (0.3, 0), 0.0, P) == P.min_step_m
 
 
 def test_source_direction_at_the_estimate_is_upflow():
@@ -152,3 +159,13 @@ def test_strategy_params_are_validated():
     assert good.strategy.cast_legs == 2 and good.strategy.surge_length_m == 4.0
     with pytest.raises(ValueError, match="min_step_m must not exceed max_step_m"):
         StrategyParams(min_step_m=5.0, max_step_m=2.0)
+
+
+def test_hybrid_crossflow_angle_narrows_from_gamma_as_the_belief_converges():
+    p = StrategyParams(crossflow_angle_deg=80.0, crossflow_angle_min_deg=20.0)
+    assert moves.crossflow_angle_deg(1.0, p) == 80.0 and moves.crossflow_angle_deg(2.0, p) == 80.0
+    assert moves.crossflow_angle_deg(0.5, p) == pytest.approx(50.0)
+    assert moves.crossflow_angle_deg(0.0, p) == pytest.approx(20.0)
+    assert moves.crossflow_angle_deg(0.3, StrategyParams()) == 80.0  # by default gamma is fixed
+    goal, _, angle = moves.crossflow_goal((0.0, 0.0), (10.0, 0.0), 5.0, 1, math.pi, p, gamma_deg=30.0)
+    assert angle == pytest.approx(math.radians(30.0)) and goal == pytest.approx((5 * math.cos(angle), 5 * math.sin(angle)))

@@ -30,11 +30,11 @@ def test_serial_campaign_covers_the_design(tmp_path):
     records = run_campaign(SPEC, tmp_path, episode_fn=DOUBLE, progress=False)
     assert len(records) == 12
     assert {record_key(r) for r in records} == {
-        (f"{s}-v1", st, "kinematic", i) for s in ("s1", "s3") for st in SPEC.strategies for i in range(3)}
+        (f"{s}-v2", st, "kinematic", i) for s in ("s1", "s3") for st in SPEC.strategies for i in range(3)}
     assert load_records(tmp_path / RECORDS_FILE) == records
     # the strategy is not part of the seed: F and H meet the same world in run i
     by_key = {record_key(r): r for r in records}
-    hybrid, fast = by_key[("s3-v1", "hybrid", "kinematic", 1)], by_key[("s3-v1", "fast_cognitive", "kinematic", 1)]
+    hybrid, fast = by_key[("s3-v2", "hybrid", "kinematic", 1)], by_key[("s3-v2", "fast_cognitive", "kinematic", 1)]
     assert hybrid["seed"] == fast["seed"]
 
 
@@ -94,7 +94,7 @@ def test_report_table_matches_the_records(tmp_path):
     import numpy as np
 
     assert dist.mean == pytest.approx(np.mean([r["travelled_distance_m"] for r in hybrid]))
-    rates = [report.success_rate([r for r in hybrid if r["scenario_id"] == s]) for s in ("s1-v1", "s3-v1")]
+    rates = [report.success_rate([r for r in hybrid if r["scenario_id"] == s]) for s in ("s1-v2", "s3-v2")]
     assert t2["hybrid"]["Success Rate (%)"].mean == pytest.approx(np.mean(rates))
     path = report.write_report(tmp_path)
     text = path.read_text()

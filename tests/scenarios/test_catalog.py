@@ -16,7 +16,7 @@ S1_TEXT = (catalog.BUILTIN_DIR / "s1.toml").read_text()
 
 def test_builtin_catalog_has_the_paper_scenarios():
     ids = {s.id for s in catalog.list_scenarios()}
-    assert {"s1-v1", "s2-v1", "s3-v1", "mondego-v4"} <= ids
+    assert {"s1-v2", "s2-v2", "s3-v2", "mondego-v4"} <= ids
 
 
 def test_table1_values_reach_the_search_parameters():
@@ -82,7 +82,7 @@ def test_wrong_type(tmp_path):
 
 
 def test_integer_field_refuses_a_float(tmp_path):
-    msg = _bad(tmp_path, S1_TEXT.replace("version = 1", "version = 1.5"))
+    msg = _bad(tmp_path, S1_TEXT.replace("version = 2", "version = 2.5"))
     assert "version: expected an integer" in msg
 
 
@@ -113,12 +113,12 @@ def test_name_must_match_file(tmp_path):
 
 def test_user_folder_adds_and_shadows(tmp_path):
     (tmp_path / "lake.toml").write_text(S1_TEXT.replace('name = "s1"', 'name = "lake"'))
-    (tmp_path / "s1.toml").write_text(S1_TEXT.replace("version = 1", "version = 2"))
+    (tmp_path / "s1.toml").write_text(S1_TEXT.replace("version = 2", "version = 3"))
     ids = {s.id for s in catalog.list_scenarios([tmp_path])}
-    assert {"lake-v1", "s1-v2", "s2-v1"} <= ids
-    assert catalog.load_scenario("s1", [tmp_path]).version == 2
-    with pytest.raises(ScenarioError, match="catalog holds 's1-v2'"):
-        catalog.load_scenario("s1-v1", [tmp_path])
+    assert {"lake-v2", "s1-v3", "s2-v2"} <= ids
+    assert catalog.load_scenario("s1", [tmp_path]).version == 3
+    with pytest.raises(ScenarioError, match="catalog holds 's1-v3'"):
+        catalog.load_scenario("s1-v2", [tmp_path])
 
 
 def test_unknown_scenario_lists_known():

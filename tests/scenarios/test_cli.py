@@ -18,7 +18,7 @@ def test_help_runs_as_a_program():
 def test_scenarios_list(capsys):
     assert main(["scenarios", "list"]) == 0
     out = capsys.readouterr().out
-    for sid in ("s1-v1", "s2-v1", "s3-v1", "mondego-v4"):
+    for sid in ("s1-v2", "s2-v2", "s3-v2", "mondego-v4"):
         assert sid in out
 
 
