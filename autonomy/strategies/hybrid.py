@@ -43,16 +43,22 @@ from autonomy.strategies.records import Behaviour
 
 
 class SourceDirectedVector(Decide):
-    """v_e: towards the estimated source, ``source_step_sigmas`` x sigma_y long."""
+    """v_e: towards the estimated source, ``source_step_sigmas`` x sigma_y long. Not within theta_2 of the
+    estimate (FAILURE, so that the crossflow vector explores): there the agent has reached what v_e
+    aims at, and if the belief were converged the declaration would have been taken; with U_t > theta_1
+    and nothing left for Memory Recovery, steps towards the estimate would be metre-long shuffles on
+    the spot, each reading fed to the belief as if new (issue 15: hundreds of one-metre decisions)."""
 
     behaviour = Behaviour.SOURCE_DIRECTED
 
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
         super().__init__("Source-Directed Vector v_e", search, params, namespace=namespace)
 
-    def decide(self) -> Move:
-        p = self.parameters
-        goal, length, angle = moves.source_directed_goal(self.helm.position_m(), p.estimate_m, p.plume_width_m,
+    def decide(self) -> Move | None:
+        p, here = self.parameters, self.helm.position_m()
+        if moves.distance_m(here, p.estimate_m) < self.search.theta2_m:
+            return None
+        goal, length, angle = moves.source_directed_goal(here, p.estimate_m, p.plume_width_m,
                                                          self.search.flow_direction_rad, self.params)
         return Move((goal,), {"length_m": length, "angle_rad": angle, "plume_width_m": p.plume_width_m})
 

@@ -51,6 +51,32 @@ def test_source_directed_vector_points_at_the_estimate_scaled_by_the_plume_width
     assert board.get("plan").preemptible and board.get("plan").decision == d.index
 
 
+def test_in_contact_at_the_estimate_the_hybrid_explores_instead_of_shuffling():
+    """Issue 15: within theta_2 of the estimate with U_t > theta_1 (Memory Recovery spent) v_e was a 1 m
+    step, taken again and again on the spot; now the crossflow vector explores."""
+    board = mission_board()
+    tree = hybrid.build(SEARCH, PARAMS, namespace=bh.NAMESPACE).children[1].children[2].children[1]
+    switch = tree.children[1].children[2]
+    assert switch.name == "Detection Switch"
+    d = decide(switch, KinematicAgent(99.0, 1.5), board, crafted(), detected=True)
+    assert d.behaviour is Behaviour.CROSSFLOW and heading_and_length(d)[1] == pytest.approx(5.0)
+    far = decide(switch, KinematicAgent(90.0, 0.0), board, crafted(), detected=True)
+    assert far.behaviour is Behaviour.SOURCE_DIRECTED
+
+
+def test_hybrid_crossflow_narrows_its_deviation_as_the_belief_converges():
+    board = mission_board()
+    params = StrategyParams(crossflow_angle_min_deg=20.0)
+    node = hybrid.CrossflowVector(SEARCH, params, namespace=bh.NAMESPACE)
+    agent = KinematicAgent(90.0, 0.0)
+    alpha_e = math.atan2(2.0, 10.0)
+    board.set("state/u1_m", 40.0)
+    wide = decide(node, agent, board, crafted(u=40.0))
+    narrow = decide(node, agent, board, crafted(u=10.0))  # alpha 0.25: gamma 20 + 60 x 0.25 = 35 degrees
+    assert abs(heading_and_length(wide)[0] - alpha_e) == pytest.approx(GAMMA)
+    assert abs(heading_and_length(narrow)[0] - alpha_e) == pytest.approx(math.radians(35.0))
+
+
 def test_crossflow_vector_alternates_sides_starting_towards_the_far_edge():
     board = mission_board()
     node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=bh.NAMESPACE)

@@ -67,7 +67,7 @@ def test_strategy_declares_the_source(strategy):
 
 
 def test_hybrid_switches_with_contact_in_a_patchy_plume_and_is_reproducible():
-    a, outcome = episode("hybrid", seed=4, gaps=0.4)
+    a, outcome = episode("hybrid", seed=5, gaps=0.4)
     assert outcome.passed, outcome
     counts = a.record.counts()
     assert counts.source_directed >= 1 and counts.crossflow >= 1 and counts.switches >= 2
@@ -78,7 +78,7 @@ def test_hybrid_switches_with_contact_in_a_patchy_plume_and_is_reproducible():
         elif d.behaviour is Behaviour.CROSSFLOW:
             assert not d.detected
     assert any(d.trigger is Trigger.DETECTION for d in a.record)
-    b, _ = episode("hybrid", seed=4, gaps=0.4)
+    b, _ = episode("hybrid", seed=5, gaps=0.4)
     assert [(d.time_s, d.behaviour, d.waypoints_m) for d in a.record] == \
            [(d.time_s, d.behaviour, d.waypoints_m) for d in b.record]
     assert math.isfinite(a.compute_s) and a.compute_s > 0

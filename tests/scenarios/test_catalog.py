@@ -134,7 +134,7 @@ def test_missing_folder(tmp_path):
 def test_env_var_folder(tmp_path, monkeypatch):
     (tmp_path / "lake.toml").write_text(S1_TEXT.replace('name = "s1"', 'name = "lake"'))
     monkeypatch.setenv(catalog.SCENARIO_PATH_ENV, str(tmp_path))
-    assert catalog.load_scenario("lake").id == "lake-v1"
+    assert catalog.load_scenario("lake").id == "lake-v2"
 
 
 def test_unknown_likelihood_is_refused(tmp_path):
