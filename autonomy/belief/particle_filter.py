@@ -27,10 +27,10 @@ regularised particle filter (Musso, Oudjane and Le Gland 2001) with Liu and West
 every copy of a particle p becomes ``a p + (1 - a) m + h L e``, m and L L^T the weighted cloud's own
 mean and covariance, e standard normals, h ``kernel_bandwidth`` (0.5, as advised for multimodal
 densities) times the optimal bandwidth for a Gaussian density from N particles in 5 dimensions
-(0.365 for N = 5000) and a = sqrt(1 - h^2), so that the new cloud has the
-old one's mean and covariance (a plain kernel would widen it by 1 + h^2 at every resampling, and
-resampling follows most detections), reflected into the prior box. When one reading has left fewer effective particles than the
-resampling threshold (in the extreme, one particle with all the weight and a covariance of zero) the
+(0.365 for N = 5000) and a = sqrt(1 - h^2), so that the new cloud has the old one's mean and
+covariance (a plain kernel would widen it by 1 + h^2 at every resampling, and resampling follows
+most detections), reflected into the prior box. When one reading has left fewer effective particles
+than the resampling threshold (in the extreme, one particle with all the weight and a covariance of zero) the
 covariance is taken with the weights tempered, ``w^beta``, until they count that many
 (:func:`kernel_weights`). The jitter is as wide as the belief itself, whatever the
 scenario's likelihood: no fixed floor, and a cloud that the readings narrow keeps a proportionate
@@ -354,8 +354,8 @@ class ParticleBelief:
             raise ValueError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got {likelihood!r}")
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        for name, ok in (("miss_probability", 0 < search.miss_probability <= 1), ("n_particles", search.n_particles >= 1),
-                         ("kernel_bandwidth", search.kernel_bandwidth >= 0)):
+        for name, ok in (("miss_probability", 0 < search.miss_probability <= 1),
+                         ("n_particles", search.n_particles >= 1), ("kernel_bandwidth", search.kernel_bandwidth >= 0)):
             if not ok:
                 raise ValueError(f"search.{name} out of range: {getattr(search, name)!r}")
         n = search.n_particles

@@ -97,7 +97,8 @@ def test_regularisation_kernel_is_the_weighted_covariance_times_the_bandwidth():
     factor = kernel_factor(cov, 0.4)
     np.testing.assert_allclose(factor @ factor.T, 0.16 * cov, rtol=1e-9, atol=1e-15)
     assert np.abs(factor[4]).max() < 1e-15  # no spread, no jitter (but round-off)
-    assert optimal_bandwidth(5000, 5) == pytest.approx((4 / 35000) ** (1 / 9)) and 0.36 < optimal_bandwidth(5000, 5) < 0.37
+    assert optimal_bandwidth(5000, 5) == pytest.approx((4 / 35000) ** (1 / 9))
+    assert 0.36 < optimal_bandwidth(5000, 5) < 0.37
 
 
 def test_resample_kernel_matches_numpy_reference():
