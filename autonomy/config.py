@@ -92,9 +92,10 @@ class StrategyParams:
                                     gt=0, max=180)
     )
     crossflow_angle_min_deg: float = field(
-        default=80.0, metadata=spec("Hybrid: the crossflow deviation as the belief converges; gamma_t = gamma_min + "
-                                   "(gamma - gamma_min) U_t / U_1 (equal to crossflow_angle_deg: gamma fixed)",
-                                   "deg", gt=0, max=180)
+        default=0.0, metadata=spec("Hybrid: the crossflow deviation as the belief converges, gamma_t = gamma_min + "
+                                   "(gamma - gamma_min) U_t / U_1 (the paper: wider deviations under high "
+                                   "uncertainty, increasingly source-directed as the belief converges; equal to "
+                                   "crossflow_angle_deg: gamma fixed)", "deg", min=0, max=180)
     )
     contact_hold_s: float = field(
         default=10.0, metadata=spec("contact with the plume lasts this long after the newest detection: a shorter "

@@ -401,7 +401,7 @@ def test_derive_parameters_keeps_the_first_decisions_uncertainty_as_u1():
     node.tick_once()
     assert board.get("state/u1_m") == 123.0
     assert uncertainty_ratio(30.0, 60.0) == 0.5 and uncertainty_ratio(90.0, 60.0) == 1.0
-    assert uncertainty_ratio(1.0, 0.0) == 0.0
+    assert uncertainty_ratio(1.0, 0.0) == 0.0 and uncertainty_ratio(1.0, math.nan) == 1.0
 
 
 def test_recovery_returns_to_the_strongest_unvisited_contact_farther_than_theta2():
@@ -464,3 +464,21 @@ def test_first_crossflow_turns_towards_the_far_edge_then_alternates():
     assert next_crossflow_sign(0, (90.0, 0.0), p, math.pi) == -1  # the far edge is to the right (south)
     assert next_crossflow_sign(-1, (90.0, 0.0), p, math.pi) == 1
     assert next_crossflow_sign(1, (90.0, 0.0), p, math.pi) == -1
+
+
+def test_crossflow_length_without_estimated_plume_edges_is_the_uncertainty():
+    """Issue 15: upstream of the estimate the estimated plume has no edges, and l_x was the 1 m minimum."""
+    from autonomy.belief import metrics
+    from autonomy.strategies.leaves.decide import parameters_from_summary
+
+    belief = ParticleBelief(replace(SEARCH, n_particles=500), rng=np.random.default_rng(1), water_depth_m=3.0,
+                            sensor_depth_m=0.5, source_depth_m=0.5)
+    rng = np.random.default_rng(2)
+    belief.set_particles(np.column_stack([rng.normal(120.0, 4.0, 500), rng.normal(0.0, 2.0, 500),
+                                          np.full(500, 100.0), np.full(500, 0.05), np.full(500, 0.05)]))
+    upstream = metrics.summary(belief, 130.0, 1.0)
+    assert upstream.boundaries.half_width_m == 0.0
+    assert parameters_from_summary(upstream).far_edge_distance_m == pytest.approx(upstream.uncertainty_m)
+    downstream = metrics.summary(belief, 100.0, 1.0)
+    assert downstream.boundaries.half_width_m > 0.0
+    assert parameters_from_summary(downstream).far_edge_distance_m == downstream.boundaries.farther_distance_m

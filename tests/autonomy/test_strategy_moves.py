@@ -166,7 +166,8 @@ def test_hybrid_crossflow_angle_narrows_from_gamma_as_the_belief_converges():
     assert moves.crossflow_angle_deg(1.0, p) == 80.0 and moves.crossflow_angle_deg(2.0, p) == 80.0
     assert moves.crossflow_angle_deg(0.5, p) == pytest.approx(50.0)
     assert moves.crossflow_angle_deg(0.0, p) == pytest.approx(20.0)
-    assert moves.crossflow_angle_deg(0.3, StrategyParams()) == 80.0  # by default gamma is fixed
+    assert moves.crossflow_angle_deg(0.3, StrategyParams()) == pytest.approx(24.0)  # by default gamma_t = gamma alpha
+    assert moves.crossflow_angle_deg(0.3, StrategyParams(crossflow_angle_min_deg=80.0)) == 80.0  # fixed
     goal, _, angle = moves.crossflow_goal((0.0, 0.0), (10.0, 0.0), 5.0, 1, math.pi, p, gamma_deg=30.0)
     assert angle == pytest.approx(math.radians(30.0))
     assert goal == pytest.approx((5 * math.cos(angle), 5 * math.sin(angle)))

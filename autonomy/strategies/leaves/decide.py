@@ -127,17 +127,25 @@ class DeriveParameters(OslBehaviour):
 
 
 def uncertainty_ratio(uncertainty_m: float, u1_m: float) -> float:
-    """alpha = U_t / U_1, clipped to [0, 1] (0 when U_1 is 0)."""
+    """alpha = U_t / U_1, clipped to [0, 1]: 1 before U_1 is known (NaN), 0 when it is 0."""
+    if math.isnan(u1_m):
+        return 1.0
     return min(max(uncertainty_m / u1_m, 0.0), 1.0) if u1_m > 0 else 0.0
 
 
 def parameters_from_summary(summary: Any) -> BeliefParameters:
-    """The decision inputs from a ``metrics.BeliefSummary``."""
+    """The decision inputs from a ``metrics.BeliefSummary``. Where the estimated plume has no edges on the
+    agent's crosswind line (the agent level with or upstream of the estimated source, or the modelled
+    axis below tau_d there) the "farther boundary" is the axis point itself, a metre or less away, and
+    every crossflow leg was the 1 m minimum (issue 15: 1700 one-metre legs in one S2 run until the time
+    cap); there the crossflow length is U_t instead, the distance within which the belief places the
+    source."""
     edges = summary.boundaries
+    far = float(edges.farther_distance_m) if edges.half_width_m > 0 else float(summary.uncertainty_m)
     return BeliefParameters(estimate_m=(float(summary.mean[0]), float(summary.mean[1])),
                             uncertainty_m=float(summary.uncertainty_m), source_std_m=tuple(summary.source_std_m),
                             plume_width_m=float(summary.plume_width_m), far_edge_m=tuple(edges.farther_xy_m),
-                            far_edge_distance_m=float(edges.farther_distance_m))
+                            far_edge_distance_m=far)
 
 
 def next_crossflow_sign(previous: int, here: Point, p: BeliefParameters, flow_direction_rad: float) -> int:
