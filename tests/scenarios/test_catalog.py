@@ -41,7 +41,7 @@ def test_mondego_describes_the_field_site():
     assert s.sensor.baseline_uScm == 45.0
     assert s.source.exclusion_radius_m == 2.0
     assert 35.0 <= s.source.x_m - s.start.x_m <= 45.0
-    assert s.search.likelihood == "gaussian" and s.search.sigma_m_gpm3 == 0.5  # matched to the site's readings
+    assert s.search.likelihood == "gaussian" and s.search.sigma_m_gpm3 == 1.0  # matched to the site's readings
     assert s.search.kernel_bandwidth == catalog.load_scenario("s1").search.kernel_bandwidth  # one rule everywhere
 
 
