@@ -59,9 +59,9 @@ class CrossflowVector(Decide):
     """v_x: alpha_e +- gamma_t, alternating sides, as long as the distance to the farther estimated
     plume boundary; gamma_t = ``crossflow_angle_deg`` at the first decision, narrowing with U_t / U_1
     towards ``crossflow_angle_min_deg`` (the paper: wider deviations under high uncertainty, motion
-    increasingly source-directed as the belief converges). A leg that would end outside the prior's crossflow band (the source lies in it, so
-    its plume does too) turns to the other side; if that side leaves the band as well, the leg is
-    shortened to end on the band's edge."""
+    increasingly source-directed as the belief converges). A leg that would end outside the prior's
+    crossflow band (the source lies in it, so its plume does too) turns to the other side; if that side
+    leaves the band as well, the leg is shortened to end on the band's edge."""
 
     behaviour = Behaviour.CROSSFLOW
     WRITES = (*Decide.WRITES, "state/crossflow_sign")
