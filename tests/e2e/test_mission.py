@@ -92,8 +92,11 @@ def _closest_approach_m(xy: list[tuple[float, float]], s: catalog.Scenario) -> f
     return min(math.hypot(x - s.source.x_m, y - s.source.y_m) for x, y in xy)
 
 
+# mondego flies Silkworm-Moth: since issue 15 (the belief regularised from its own cloud, no jitter floor)
+# Hybrid finds mondego's platform in ~60 % of seeds (docs/fidelity.md), and this test is about the SITL
+# path, the fence and the in-process comparison, which Silkworm-Moth (no belief) exercises the same way.
 @pytest.mark.parametrize(("scenario", "strategy", "seed", "in_process"),
-                         [("mondego", "hybrid", 1, True), ("s1", "hybrid", 2, False)])
+                         [("mondego", "silkworm", 1, True), ("s1", "hybrid", 2, False)])
 def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed, in_process):
     s = catalog.load_scenario(scenario)
     sitl = sitl_factory(scenario, seed)
