@@ -30,14 +30,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-COMPARED = (("success", "Success"), ("outcome", "Outcome"), ("search_time_s", "Search time (s)"),
-            ("travelled_distance_m", "Travelled distance (m)"), ("distance_ratio", "Distance ratio"),
-            ("localisation_error_m", "Localisation error (m)"),
-            ("first_detection_distance_m", "Dist. to source, first detection (m)"),
-            ("first_detection_time_s", "Time of first detection (s)"), ("decisions", "Decisions (n)"),
-            ("behaviour_switches", "Behaviour switches (n)"), ("crossflow_decisions", "Crossflow decisions (n)"),
-            ("source_directed_decisions", "Source directed decisions (n)"), ("detections_n", "Detections (n)"),
-            ("samples_n", "Samples (n)"))
+from autonomy import measures
+from autonomy.measures import MEASURES
+
+COMPARED = tuple((key, MEASURES[key].heading) for key in measures.COMPARED)
 ALIGN_TOLERANCE_S = 0.005  # half a physics tick: the in-process start is the arm time rounded to the tick
 HEADER = "| Measure | SITL | in-process dynamic | Δ (SITL − dynamic) |\n|---|---|---|---|"
 
@@ -46,16 +42,6 @@ def _number(v: Any) -> float | None:
     if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
         return None
     return float(v)
-
-
-def _cell(v: Any) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        return f"{v:.2f}"
-    return str(v)
 
 
 def _delta(a: float | None, b: float | None, integer: bool) -> str:
@@ -71,7 +57,8 @@ def _mission_rows(sitl: dict, dynamic: dict) -> list[str]:
         a, b = sitl.get(key), dynamic.get(key)
         integer = isinstance(a, int) and isinstance(b, int)
         delta = "" if key == "success" else _delta(_number(a), _number(b), integer)
-        rows.append(f"| {label} | {_cell(a)} | {_cell(b)} | {delta} |")
+        cell = MEASURES[key].format
+        rows.append(f"| {label} | {cell(a)} | {cell(b)} | {delta} |")
     return rows
 
 
@@ -137,8 +124,8 @@ def run_dynamic(scenario, strategy: str, seed: int, out: Path, start_s: float = 
     ``out/trajectory.csv``; returns the episode."""
     import numpy as np
 
+    from autonomy.seeding import EpisodeSeed
     from scenarios.episode import simulate
-    from scenarios.seeding import EpisodeSeed
 
     episode = simulate(scenario, strategy, EpisodeSeed(seed, 0, 0), mode="dynamic", start_s=start_s)
     episode.measures.update(strategy=strategy, scenario_id=scenario.id, seed=seed, mode="dynamic",

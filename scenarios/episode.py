@@ -7,12 +7,12 @@ Modes (``design.md``):
 - ``dynamic``: the hull, the two T200 thrusters, the river current and the autopilot core
   (``sitl.autopilot.Autopilot``), stepped in-process with no sockets.
 
-Both use the same world as ``osl sitl`` (``sitl.world``: the Farrell plume and its flow, the
-conductivity probe with its lag, noise and quantisation) and the same autonomy code as a field
-mission (``autonomy.strategies.Mission`` over the ``Vehicle`` and ``ConductivitySensor``
-ports). The loop advances the world by one sensor period, hands the probe's reading to the
-sensor port, and ticks the behaviour tree; the mission clock is the world's sim time since the
-mission started (arming).
+Both use the same world as ``osl sitl`` (``scenarios.worlds.build_world``: the Farrell plume and
+its flow, the conductivity probe with its lag, noise and quantisation) and the same search runner as
+a field mission (``autonomy.search.run_search`` over the ``Vehicle`` and ``ConductivitySensor``
+ports). This module only builds the world and paces its clock: before each tick the world advances
+by one sensor period and the probe's reading goes to the sensor port; the mission clock is the
+world's sim time since the mission started (arming).
 
 ``start_s`` lets the world run before the mission starts, as the SITL's does while MAVSDK
 connects, checks health, uploads the fence and arms (15-18 s of sim time at 10x): the river and
@@ -20,44 +20,38 @@ the plume evolve, the disarmed boat lies moored at its start pose (no current, n
 the probe is read once per sensor period as the SITL's EZO board streams from boot. The
 measures' times count from the mission start, as a SITL mission's do.
 
-Measures (paper, section 5): success (passed over the source, reached the exclusion circle
-around it with a goal inside, or declared it within the success radius); movement time (sim
-time), computation time (processor time in the tree: belief updates, metrics, decisions), and
-their sum, the total search time; travelled distance; distance to the source at the first
-detection and the distance ratio (travelled / that distance); localisation error and
-uncertainty at the end; the decision counts of the paper's Table 3.
+The measures are the paper's (``autonomy.measures``), judged against the scenario's source.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
-import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from autonomy.exclusion import ExclusionZone
-from autonomy.mission_log import MissionLog, end_of_search, final_estimate, judge, measures
-from autonomy.ports import Sample
-from autonomy.routing import RoutedVehicle
-from autonomy.strategies.mission import NEEDS_BELIEF, Mission
+from autonomy.field import Probe
+from autonomy.ports import Point, Sample, at_goal
+from autonomy.search import Outcome, Search, SearchResult, Truth
+from autonomy.seeding import EpisodeSeed
+from autonomy.strategies.mission import NAMESPACE, NEEDS_BELIEF, Mission
 from autonomy.strategies.records import Behaviour
 from scenarios.catalog import Scenario
-from scenarios.seeding import EpisodeSeed
-from sitl.autopilot import Autopilot, FenceCircle
+from scenarios.worlds import MODES, PHYSICS_RATE_HZ, build_river, build_world, check_mode
+from sitl.autopilot import FenceCircle
 from sitl.kinematic import KinematicAgent
 from sitl.probe import ConductivityProbe
-from sitl.world import Mooring, River, World
-from vehicle_model import plume as plume_model
+from sitl.world import World
 
-MODES = ("kinematic", "dynamic")
-RATE_HZ = {"kinematic": 10.0, "dynamic": 100.0}  # world ticks per second (physics)
-GUIDANCE_RATE_HZ = 20.0
 ROUTING_MARGIN_M = 1.0  # the planner's extra clearance around an exclusion circle
 TRAJECTORY_PERIOD_S = 1.0
 MAX_DETECTIONS_KEPT = 2000
+__all__ = ["MODES", "Episode", "simulate", "simulate_together", "run_episode", "run_episodes", "SimVehicle",
+           "SimSensor", "declaration_waypoints"]
 
 
 class SimVehicle:
@@ -68,13 +62,17 @@ class SimVehicle:
         self.autopilot = world.autopilot
         self.speed_mps = speed_mps
         self.start_ticks = start_ticks
+        self.goal: Point | None = None
+        # the paper's point agent lands on its goals; the autopilot accepts within NAV_ACC_RAD
+        kinematic = isinstance(self.autopilot, KinematicAgent)
+        self.acceptance_radius_m = 0.0 if kinematic else self.autopilot.get_param("NAV_ACC_RAD")
 
     @property
     def time_s(self) -> float:
         """The mission clock: sim time since the mission started."""
         return (self.world.ticks - self.start_ticks) * self.world.tick_s
 
-    def position_m(self) -> tuple[float, float]:
+    def position_m(self) -> Point:
         st = self.autopilot.status()
         return (st.x_m, st.y_m)
 
@@ -85,27 +83,29 @@ class SimVehicle:
         ack = self.autopilot.reposition(x_m, y_m, self.speed_mps)
         if not ack.ok:
             raise RuntimeError(f"reposition to ({x_m:.1f}, {y_m:.1f}) refused: {ack.reason}")
+        self.goal = (x_m, y_m)
 
     def goal_reached(self) -> bool:
-        st = self.autopilot.status()
-        return st.goal is None or st.goal_reached or st.fence_hold
+        return at_goal(self.position_m(), self.goal, self.acceptance_radius_m)
 
     def hold(self) -> None:
         self.autopilot.hold()
+        self.goal = None
 
 
 class SimSensor:
     """The ``ConductivitySensor`` port over the probe: one reading per sensor period, as the
-    sensor board sends them, converted to concentration above the baseline (clipped at zero,
-    as the field port does)."""
+    sensor board sends them, converted with the field's calibration to concentration above the
+    baseline (clipped at zero, as the field port does)."""
 
-    def __init__(self, probe: ConductivityProbe) -> None:
+    def __init__(self, probe: ConductivityProbe, calibration: Probe) -> None:
         self.probe = probe
+        self.calibration = calibration
         self._latest: Sample | None = None
 
     def sample(self, time_s: float) -> Sample:
         reading = self.probe.read()
-        self._latest = Sample(time_s, max(0.0, self.probe.sensor.concentration_gpm3(reading)))
+        self._latest = Sample(time_s, max(0.0, self.calibration.concentration_gpm3(reading)))
         return self._latest
 
     def latest(self) -> Sample | None:
@@ -128,36 +128,16 @@ class Episode:
     belief: Any = None
     extra: dict[str, Any] = field(default_factory=dict)
     start_s: float = 0.0  # sim time of the world when the mission started (armed)
+    result: SearchResult | None = None
+
+    @property
+    def outcome(self) -> Outcome:
+        return Outcome(self.measures["outcome"])
 
     def record(self) -> dict[str, Any]:
         """The campaign record: measures, trajectory and detections as plain lists."""
         return {**self.measures, "trajectory": np.round(self.trajectory, 2).tolist(),
                 "detections": np.round(self.detections[:MAX_DETECTIONS_KEPT], 3).tolist()}
-
-
-def build_world(scenario: Scenario, seed: EpisodeSeed, mode: str) -> World:
-    """The river, the plume (spun up), the vehicle at its start pose and the probe."""
-    if mode not in MODES:
-        raise ValueError(f"unknown mode {mode!r}; known: {', '.join(MODES)} (sitl runs with osl sitl + osl mission)")
-    gens = seed.generators()
-    state = plume_model.init_plume(scenario.domain, scenario.source, scenario.flow, scenario.plume, gens["plume"])
-    state = plume_model.spin_up(state, gens["plume"])
-    mooring = Mooring(River(state, gens["plume"], scenario.plume.dt_s))  # no current until armed
-    start = (scenario.start.x_m, scenario.start.y_m, scenario.start.heading_rad)
-    if mode == "kinematic":
-        vehicle = KinematicAgent(start=start, rate_hz=RATE_HZ[mode])
-    else:
-        vehicle = Autopilot(start=start, current_fn=mooring, physics_rate_hz=RATE_HZ[mode],
-                            guidance_rate_hz=GUIDANCE_RATE_HZ)
-    probe = ConductivityProbe(scenario.sensor, gens["sensor"])
-    return World(vehicle, mooring, probe, scenario.sensor.depth_m, RATE_HZ[mode])
-
-
-def make_belief(scenario: Scenario, rng: np.random.Generator):
-    from autonomy.belief.particle_filter import ParticleBelief
-
-    return ParticleBelief(scenario.search, water_depth_m=scenario.domain.depth_m,
-                          sensor_depth_m=scenario.sensor.depth_m, source_depth_m=scenario.source.depth_m, rng=rng)
 
 
 def _start_ticks(start_s: float, rate_hz: float) -> int:
@@ -167,72 +147,114 @@ def _start_ticks(start_s: float, rate_hz: float) -> int:
     return round(start_s * rate_hz)
 
 
-def _before_the_mission(world: World, ticks: int, ticks_per_sample: int) -> None:
-    """Run the world ``ticks`` physics ticks with the boat disarmed (moored at its start pose),
-    reading the probe once per sensor period as the SITL's EZO board does from boot."""
-    for _ in range(ticks // ticks_per_sample):
-        world.advance(ticks_per_sample)
-        world.probe.read()  # nobody listens yet, but the reading draws the sensor noise
-    world.advance(ticks % ticks_per_sample)
-
-
 def simulate(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "kinematic", *,
              start_s: float = 0.0) -> Episode:
     """Run one episode to its end (success, declaration, failure or a cap). The mission starts
     (fence, arming) after ``start_s`` of sim time (rounded to the physics tick) of the world
     running with the boat moored; the measures' times count from then."""
-    start_ticks = _start_ticks(start_s, RATE_HZ[mode]) if mode in MODES else 0
-    world = build_world(scenario, seed, mode)
-    ticks_per_sample = round(RATE_HZ[mode] / scenario.sensor.rate_hz)
-    if ticks_per_sample < 1 or abs(ticks_per_sample - RATE_HZ[mode] / scenario.sensor.rate_hz) > 1e-9:
-        raise ValueError(f"{scenario.id}: sensor.rate_hz must divide {RATE_HZ[mode]:g} Hz")
-    _before_the_mission(world, start_ticks, ticks_per_sample)
-    gens = seed.generators()
-    ap = world.autopilot
-    source = (scenario.source.x_m, scenario.source.y_m)
-    zone = None
-    if scenario.source.exclusion_radius_m > 0:
-        ack = ap.upload_fence([FenceCircle(*source, scenario.source.exclusion_radius_m)])
+    return simulate_together(scenario, (strategy,), seed, mode, start_s=start_s)[0]
+
+
+def simulate_together(scenario: Scenario, strategies: Sequence[str], seed: EpisodeSeed, mode: str = "kinematic", *,
+                      start_s: float = 0.0) -> list[Episode]:
+    """The episodes of several strategies on one seed, in one shared river: nothing a boat does
+    changes the plume or the current, so the river is built (spun up) and stepped once for all, and
+    each boat, its probe and its belief keep the streams they would have alone. Each episode is the one
+    :func:`simulate` gives for that strategy, bit for bit (``tests/scenarios/test_episode.py``)."""
+    check_mode(mode)
+    if not strategies:
+        raise ValueError("simulate_together needs at least one strategy")
+    rate_hz = PHYSICS_RATE_HZ[mode]
+    start_ticks = _start_ticks(start_s, rate_hz)
+    ticks_per_sample = round(rate_hz / scenario.field.probe.rate_hz)
+    if ticks_per_sample < 1 or abs(ticks_per_sample - rate_hz / scenario.field.probe.rate_hz) > 1e-9:
+        raise ValueError(f"{scenario.id}: probe.rate_hz must divide {rate_hz:g} Hz")
+    river = build_river(scenario, seed)
+    boats = [_Boat(scenario, strategy, seed, mode, build_world(scenario, seed, mode, river=river), start_ticks,
+                   namespace=f"/osl/{i}" if len(strategies) > 1 else NAMESPACE)
+             for i, strategy in enumerate(strategies)]
+    for _ in range(start_ticks // ticks_per_sample):  # the world runs with the boats moored
+        _in_step(boats, ticks_per_sample)
+        for boat in boats:
+            boat.world.probe.read()  # nobody listens yet, but the reading draws the sensor noise
+    _in_step(boats, start_ticks % ticks_per_sample)
+    for boat in boats:
+        boat.start()
+    running = list(boats)
+    while running:
+        _in_step(running, ticks_per_sample)
+        for boat in running:
+            boat.sensor.sample(boat.vehicle.time_s)
+            boat.outcome = boat.search.tick()
+        running = [boat for boat in running if boat.outcome is None]
+    return [boat.episode() for boat in boats]
+
+
+def _in_step(boats: Sequence[_Boat], ticks: int) -> None:
+    """Advance the boats' worlds ``ticks`` physics ticks in lockstep, as ``World.advance`` does one:
+    every boat moves in the river as it is, then the shared river steps and every probe reads it."""
+    while ticks > 0:
+        n = boats[0].world.ticks_to_plume_step(ticks)
+        for boat in boats:
+            boat.world.move(n)
+        for boat in boats:
+            boat.world.river_step()
+        ticks -= n
+
+
+class _Boat:
+    """One strategy's boat, probe, belief and search in a (possibly shared) river."""
+
+    def __init__(self, scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str, world: World,
+                 start_ticks: int, namespace: str) -> None:
+        self.scenario, self.strategy, self.seed, self.mode, self.world = scenario, strategy, seed, mode, world
+        self.start_ticks, self.namespace = start_ticks, namespace
+        self.outcome: Outcome | None = None
+
+    def start(self) -> None:
+        """Fence, arm, and start the search (at the world's current time)."""
+        scenario, world = self.scenario, self.world
+        zone = None
+        if scenario.platform is not None:
+            p = scenario.platform
+            ack = world.autopilot.upload_fence([FenceCircle(p.x_m, p.y_m, p.radius_m)])
+            if not ack.ok:
+                raise RuntimeError(f"fence upload refused: {ack.reason}")
+            zone = ExclusionZone(p.x_m, p.y_m, p.radius_m, margin_m=ROUTING_MARGIN_M)
+        ack = world.autopilot.arm()
         if not ack.ok:
-            raise RuntimeError(f"fence upload refused: {ack.reason}")
-        zone = ExclusionZone(*source, scenario.source.exclusion_radius_m, margin_m=ROUTING_MARGIN_M)
-    ack = ap.arm()
-    if not ack.ok:
-        raise RuntimeError(f"arming refused: {ack.reason}")
-    sim_vehicle = SimVehicle(world, scenario.search.agent_speed_mps, start_ticks)
-    vehicle = RoutedVehicle(sim_vehicle, zone)
-    sensor = SimSensor(world.probe)
-    belief = make_belief(scenario, gens["filter"]) if strategy in NEEDS_BELIEF else None
-    mission = Mission(strategy, vehicle, sensor, belief, scenario.search, scenario.strategy,
-                      cpu_clock=time.process_time)
-    log = MissionLog(scenario.search.tau_d_gpm3, TRAJECTORY_PERIOD_S)
-    log.observe(sim_vehicle.time_s, *vehicle.position_m(), None)
-    outcome = ""
-    while not outcome:
-        world.advance(ticks_per_sample)
-        sample = sensor.sample(sim_vehicle.time_s)
-        status = mission.tick()
-        x, y = vehicle.position_m()
-        log.observe(sim_vehicle.time_s, x, y, sample)
-        outcome = end_of_search(status, vehicle, log, source_xy=source, pass_radius_m=scenario.source.radius_m,
-                                time_cap_s=scenario.caps.time_s, distance_cap_m=scenario.caps.distance_m)
-    here = vehicle.zone_goal if outcome == "reached_exclusion" else (x, y)  # the goal inside the circle
-    mission.stop()
-    estimate, uncertainty = final_estimate(outcome, mission, belief, here)
-    success = judge(outcome, estimate, source, scenario.success_radius_m)
-    result = measures(log, mission, outcome=outcome, success=success, estimate_xy=estimate,
-                      uncertainty_m=uncertainty, source_xy=source)
-    result["start_xy"] = [scenario.start.x_m, scenario.start.y_m]
-    return Episode(scenario, strategy, mode, seed, result, log.trajectory, log.detections, mission, world, belief,
-                   start_s=start_ticks * world.tick_s)
+            raise RuntimeError(f"arming refused: {ack.reason}")
+        self.vehicle = SimVehicle(world, scenario.search.agent_speed_mps, self.start_ticks)
+        self.sensor = SimSensor(world.probe, scenario.field.probe)
+        self.belief = scenario.field.make_belief(self.seed.generator("filter")) \
+            if self.strategy in NEEDS_BELIEF else None
+        truth = Truth((scenario.source.x_m, scenario.source.y_m), scenario.field.pass_radius_m,
+                      scenario.success_radius_m)
+        self.search = Search(self.vehicle, self.sensor, self.strategy, scenario.search, scenario.strategy, self.belief,
+                             zone=zone, tick_period_s=1.0 / scenario.field.probe.rate_hz, caps=scenario.caps,
+                             truth=truth, trajectory_period_s=TRAJECTORY_PERIOD_S, namespace=self.namespace)
+
+    def episode(self) -> Episode:
+        result = self.search.finish(self.outcome)
+        result.measures["start_xy"] = [self.scenario.start.x_m, self.scenario.start.y_m]
+        log = result.log
+        return Episode(self.scenario, self.strategy, self.mode, self.seed, result.measures, log.trajectory,
+                       log.detections, result.mission, self.world, self.belief,
+                       start_s=self.start_ticks * self.world.tick_s, result=result)
 
 
 def run_episode(scenario: Scenario, strategy: str, seed: EpisodeSeed, mode: str = "kinematic") -> dict[str, Any]:
-    """The campaign's episode function: one episode's record (measures, trajectory, detections)."""
+    """One episode's record (measures, trajectory, detections)."""
     return simulate(scenario, strategy, seed, mode).record()
 
 
-def declaration_waypoints(episode: Episode) -> list[tuple[float, float]]:
+def run_episodes(scenario: Scenario, strategies: Sequence[str], seed: EpisodeSeed, mode: str = "kinematic"
+                 ) -> list[dict[str, Any]]:
+    """The campaign's episode function: the records of ``strategies`` on one seed, in one shared river."""
+    return [episode.record() for episode in simulate_together(scenario, strategies, seed, mode)]
+
+
+def declaration_waypoints(episode: Episode) -> list[Point]:
     """The waypoints of the declaration ellipse, if one was flown."""
     for d in episode.mission.record:
         if d.behaviour is Behaviour.DECLARATION:

@@ -17,8 +17,10 @@ common to all particles:
 Weights live as log-weights. One update adds to each log-weight its log-likelihood relative to
 that of a particle predicting ``C = 0``, so particles that cannot see the reading (upstream of the
 agent, or far crosswind) get exactly 0 and are skipped: a cheap upper bound of C rules out every
-particle whose change would be below ``DELTA_SKIP``. The linear weights ``exp(logw - shift)`` are
-refreshed only where a log-weight changed (or, when most particles see the reading, all at once in a
+particle whose change would be below ``DELTA_SKIP``. The model is float64 for the selected particles
+one by one and, when most particles see the reading, float32 in one dense pass (``plume_dense32``: C
+to a few 1e-7, half the time); gains and log-weights are float64. The linear weights ``exp(logw - shift)``
+are refreshed only where a log-weight changed (or, when most particles see the reading, all at once in a
 vectorised pass, to the same numbers), their sums kept for the normalisation and the effective sample
 size, and the cloud is re-based on its largest log-weight only when the weights drift towards overflow
 or underflow ("lazy normalisation"). When the effective sample size falls
@@ -49,15 +51,15 @@ import numpy as np
 from numba import njit
 
 from autonomy.belief.batch_exp import exp_batch, exp_inline
+from autonomy.belief.dense32 import plume_dense32
 from autonomy.belief.gaussian_plume import (
+    D_Y,
+    D_Z,
     FLUSH,
     K_THICK_C,
-    K_THICK_Q,
     K_THIN_C,
-    K_THIN_EX,
     PlumeKernel,
     as_theta,
-    plume_dense,
     plume_evaluate,
     plume_prepare,
     plume_select,
@@ -181,7 +183,8 @@ def _gains(c: np.ndarray, count: int, z: float, mode: int, par: np.ndarray) -> N
 @njit(cache=True, error_model="numpy")
 def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: float, sin_d: float, k: np.ndarray,
                       img_d2: np.ndarray, coef: np.ndarray, geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray,
-                      thick_i: np.ndarray, logw: np.ndarray, w: np.ndarray, llh: np.ndarray, state: np.ndarray) -> int:
+                      thick_i: np.ndarray, k32: np.ndarray, scratch32: np.ndarray, logw: np.ndarray, w: np.ndarray,
+                      llh: np.ndarray, state: np.ndarray) -> int:
     """Apply one reading ``z`` taken at ``(x, y)`` and refresh the weight sums; returns how many particles
     could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s."""
     n = logw.shape[0]
@@ -201,9 +204,9 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
     n_keep = plume_prepare(x, y, cos_d, sin_d, k, geo, lin, quad, DELTA_SKIP)
     shift = state[S_SHIFT]
     if not censored and n_keep > DENSE_FRACTION * n:
-        # most particles see the reading: the model and the weights densely, the same numbers
+        # most particles see the reading: the model (in float32) and the weights (float64) densely
         c = pack[K_THICK_C]
-        plume_dense(k, geo, img_d2, coef, lin, quad, DELTA_SKIP, pack[K_THICK_Q], pack[K_THIN_EX], c)
+        plume_dense32(k32, geo, img_d2, coef, lin, quad, DELTA_SKIP, scratch32, c)
         _apply_dense(c, z, mode, par, shift, logw, w, llh)
     else:
         n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
@@ -360,6 +363,7 @@ class ParticleBelief:
                 raise ValueError(f"search.{name} out of range: {getattr(search, name)!r}")
         n = search.n_particles
         self._kernels: dict[int, PlumeKernel] = {}
+        self._out_one = np.empty(1)
         self._plume = PlumeKernel(n, flow_speed_mps=search.flow_speed_mps, flow_direction_rad=search.flow_direction_rad,
                                   water_depth_m=water_depth_m, sensor_depth_m=sensor_depth_m,
                                   source_depth_m=source_depth_m)
@@ -399,8 +403,11 @@ class ParticleBelief:
         """The tempering of the weights behind the last regularisation kernel (1: the weights as they were)."""
         self._cov = np.empty((5, 5))
         p = self._plume  # the arrays are only ever changed in place: their tuple is built once
+        self._cloud = (self._theta.view(), self._w.view(), self._llh.view())
+        for view in self._cloud:
+            view.flags.writeable = False
         self._update_args = (par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo, p.pack, p.thin_i, p.thick_i,
-                             self._logw, self._w, self._llh, self._state)
+                             p.k32, p.scratch32, self._logw, self._w, self._llh, self._state)
         self.n_updates = 0
         self.n_rejected = 0
         self.n_resamples = 0
@@ -428,6 +435,13 @@ class ParticleBelief:
         return out
 
     @property
+    def cloud(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(theta, w, llh)``: the particles as rows (5, N), their weights up to a common positive
+        factor (divide by their sum for :attr:`weights`) and :attr:`log_likelihoods`; read-only views,
+        made once, of the arrays the filter changes in place (for the metrics' kernels)."""
+        return self._cloud
+
+    @property
     def log_likelihoods(self) -> np.ndarray:
         """Each particle's log-likelihood of all accepted readings, relative to a particle that predicts
         no tracer anywhere; resampled copies inherit their parent's. A read-only view."""
@@ -446,10 +460,21 @@ class ParticleBelief:
                 th.shape[0], flow_speed_mps=s.flow_speed_mps, flow_direction_rad=s.flow_direction_rad,
                 water_depth_m=self.water_depth_m, sensor_depth_m=self.sensor_depth_m,
                 source_depth_m=self.source_depth_m)
-        kernel.set_particles(np.ascontiguousarray(th.T))
         out = np.empty(th.shape[0])
-        kernel.evaluate(float(x_m), float(y_m), out)
+        kernel.evaluate_theta(float(x_m), float(y_m), np.ascontiguousarray(th.T), out)
         return out
+
+    def predict_one(self, x_m: float, y_m: float, theta: np.ndarray) -> float:
+        """:meth:`predict` for one ``theta`` (5,) (the same number), without its checks and allocations
+        beyond the first call: for the metrics, which ask it of the cloud's own (valid) mean."""
+        if not (theta.shape == (5,) and theta[D_Y] > 0.0 and theta[D_Z] > 0.0):
+            raise ValueError(f"predict_one: theta must be [x_s, y_s, Q, D_y, D_z] with D_y, D_z > 0, got {theta!r}")
+        kernel = self._kernels.get(1)
+        if kernel is None:
+            self.predict(x_m, y_m, theta)
+            kernel = self._kernels[1]
+        kernel.evaluate_theta(float(x_m), float(y_m), theta.reshape(5, 1), self._out_one)
+        return float(self._out_one[0])
 
     @property
     def ess(self) -> float:

@@ -8,7 +8,6 @@ import json
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -19,17 +18,12 @@ import pytest
 from pymavlink import mavutil
 
 from scenarios import catalog
+from sitl.transports import free_port
 
 pytestmark = pytest.mark.e2e
 SPEED = 10.0  # fast enough for CI, slow enough for MAVSDK's wall-clock timers (see README, SITL)
 MAV_CMD_DO_REPOSITION = 192
 MAV_CMD_COMPONENT_ARM_DISARM = 400
-
-
-def _free_port(kind: int) -> int:
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _osl(*args: str) -> list[str]:
@@ -38,7 +32,7 @@ def _osl(*args: str) -> list[str]:
 
 class Sitl:
     def __init__(self, scenario: str, seed: int, log: Path) -> None:
-        self.port = _free_port(socket.SOCK_DGRAM)
+        self.port = free_port()
         self.log = log
         self.proc = subprocess.Popen(
             _osl("sitl", "--scenario", scenario, "--seed", str(seed), "--speed", str(SPEED),
@@ -95,16 +89,23 @@ def _closest_approach_m(xy: list[tuple[float, float]], s: catalog.Scenario) -> f
 # mondego flies Silkworm-Moth: since issue 15 (the belief regularised from its own cloud, no jitter floor)
 # Hybrid finds mondego's platform in ~60 % of seeds (docs/fidelity.md), and this test is about the SITL
 # path, the fence and the in-process comparison, which Silkworm-Moth (no belief) exercises the same way.
+@pytest.mark.timeout(900)  # a mission at 10x (up to 3 min of wall time), its compile and its in-process twin
 @pytest.mark.parametrize(("scenario", "strategy", "seed", "in_process"),
                          [("mondego", "silkworm", 1, True), ("s1", "hybrid", 2, False)])
 def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed, in_process):
     s = catalog.load_scenario(scenario)
     sitl = sitl_factory(scenario, seed)
     mission_dir = tmp_path / "mission"
-    mission = subprocess.run(
-        _osl("mission", "--connect", f"udpin://127.0.0.1:{sitl.port}", "--sensor", sitl.sensor, "--strategy",
-             strategy, "--scenario", scenario, "--seed", str(seed), "--truth", "--log", str(mission_dir)),
-        capture_output=True, text=True, timeout=600)
+    modules = tmp_path / "modules.json"
+    args = ["mission", "--connect", f"udpin://127.0.0.1:{sitl.port}", "--sensor", sitl.sensor, "--strategy", strategy,
+            "--field", scenario, "--seed", str(seed), "--log", str(mission_dir)]
+    if s.platform is None:  # scored against the SITL's source (with a platform: the platform)
+        args += ["--truth", f"{s.source.x_m},{s.source.y_m}"]
+    # the boat's program as it runs, and what it loaded; on s1 a fresh numba cache: an install's first mission
+    probe = (f"import json, sys; from scenarios.cli import main; code = main({args!r}); "
+             f"open({str(modules)!r}, 'w').write(json.dumps(sorted(sys.modules))); sys.exit(code)")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "fresh-numba-cache")} if not in_process else None
+    mission = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=600, env=env)
     summary = sitl.stop()
     assert mission.returncode == 0, mission.stdout + mission.stderr
     assert sitl.proc.returncode == 0
@@ -112,6 +113,11 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
 
     m = json.loads((mission_dir / "measures.json").read_text())
     assert m["success"], m
+    loaded = json.loads(modules.read_text())
+    assert not [name for name in loaded if name.split(".")[0] in ("sitl", "vehicle_model")]
+    assert [name for name in loaded if name.split(".")[0] == "scenarios"] == ["scenarios", "scenarios.cli"]
+    if not in_process:  # compiled before the search (warm-up), not inside it (the paper's computation time)
+        assert m["warmup_s"] > m["computation_time_s"], m
     assert m["sensor_stats"]["readings"] > 0 and m["sensor_stats"]["bad_lines"] == 0
     for name in ("trajectory.png", "readings.png", "trajectory.csv", "samples.csv", "decisions.jsonl"):
         assert (mission_dir / name).stat().st_size > 0
@@ -121,8 +127,8 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
         rows = list(csv.DictReader(f))
     armed = [(float(r["x_m"]), float(r["y_m"])) for r in rows if r["armed"] == "1"]
     assert armed
-    if s.source.exclusion_radius_m > 0:
-        assert _closest_approach_m(armed, s) > s.source.exclusion_radius_m + 0.4
+    if s.exclusion_radius_m > 0:
+        assert _closest_approach_m(armed, s) > s.exclusion_radius_m + 0.4
 
     # the .tlog on the wire agrees with the mission's own log
     messages = _tlog_messages(sitl.log / "sitl.tlog")
@@ -130,9 +136,9 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     assert any(c.command == MAV_CMD_COMPONENT_ARM_DISARM and c.param1 == 1 for c in commands)
     repositions = [c for c in commands if c.command == MAV_CMD_DO_REPOSITION]
     assert len(repositions) >= m["vehicle_commands"]["goto_location"] >= m["decisions"]
-    if s.source.exclusion_radius_m > 0:
+    if s.exclusion_radius_m > 0:
         fences = [msg for msg in messages if msg.get_type() == "MISSION_ITEM_INT" and msg.mission_type == 1]
-        assert fences and fences[-1].param1 == pytest.approx(s.source.exclusion_radius_m)
+        assert fences and fences[-1].param1 == pytest.approx(s.exclusion_radius_m)
     positions = [msg for msg in messages if msg.get_type() == "GLOBAL_POSITION_INT"]
     with (mission_dir / "trajectory.csv").open() as f:
         last = [row for row in csv.DictReader(f)][-1]
@@ -151,14 +157,14 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
         # < 0.1 m further in
         hull = [(x, y) for _, x, y in episode.trajectory]
         assert max(math.dist(a, b) for a, b in zip(hull, hull[1:], strict=False)) < 1.0
-        assert _closest_approach_m(hull, s) > s.source.exclusion_radius_m + 0.4
+        assert _closest_approach_m(hull, s) > s.exclusion_radius_m + 0.4
         text = write_comparison(tmp_path)
         assert text.startswith(f"### mission: {s.id} · {strategy} · seed {seed}")
         assert "| Localisation error (m) |" in text and "### Means over 1 mission" in text
 
 
 def test_mission_reports_an_absent_autopilot(tmp_path):
-    port = _free_port(socket.SOCK_DGRAM)
+    port = free_port()
     done = subprocess.run(_osl("mission", "--connect", f"udpin://127.0.0.1:{port}", "--timeout", "2",
                                "--log", str(tmp_path)), capture_output=True, text=True, timeout=60)
     assert done.returncode == 3
@@ -166,7 +172,7 @@ def test_mission_reports_an_absent_autopilot(tmp_path):
 
 
 def test_table3_summarises_missions():
-    from scenarios.mission_app import table3
+    from autonomy.app.records import table3
 
     ms = [{"success": True, "travelled_distance_m": 40.0, "distance_ratio": 2.0},
           {"success": False, "travelled_distance_m": 80.0, "distance_ratio": None}]
