@@ -82,8 +82,8 @@ def test_one_mission_folder_and_an_empty_one(tmp_path, capsys):
     _write(tmp_path / "mission", SITL)
     assert main(["compare", str(tmp_path)]) == 2
     assert "no mission folder with both mission/measures.json and dynamic/measures.json" in capsys.readouterr().err
-    _write(tmp_path / "dynamic", {**DYNAMIC, "seed": 4, "strategy": "silkworm", "scenario_id": "s1-v1"})
-    assert write_comparison(tmp_path).startswith("### mission: s1-v1 · silkworm · seed 4\n")
+    _write(tmp_path / "dynamic", {**DYNAMIC, "seed": 4, "strategy": "silkworm", "scenario_id": "s1-v2"})
+    assert write_comparison(tmp_path).startswith("### mission: s1-v2 · silkworm · seed 4\n")
 
 
 def _sitl_log(folder, events, seed=0, scenario="mondego-v1"):
@@ -114,19 +114,19 @@ def test_osl_compare_reruns_the_in_process_side_that_did_not_start_at_the_arm_ti
     monkeypatch.setattr(compare, "run_dynamic", fake_run_dynamic)
     for k, arm_s in ((1, 15.17), (2, 18.19)):
         m = tmp_path / f"mission-{k}"
-        _sitl_log(m / "sitl", [(arm_s, "armed")], seed=k - 1, scenario="s1-v1")
-        _write(m / "mission", {**SITL, "strategy": "hybrid", "scenario_id": "s1-v1"})
+        _sitl_log(m / "sitl", [(arm_s, "armed")], seed=k - 1, scenario="s1-v2")
+        _write(m / "mission", {**SITL, "strategy": "hybrid", "scenario_id": "s1-v2"})
     # mission-1's in-process side is already aligned; mission-2's is an old one, armed at 0
-    _write(tmp_path / "mission-1" / "dynamic", {**DYNAMIC, "seed": 0, "strategy": "hybrid", "scenario_id": "s1-v1",
+    _write(tmp_path / "mission-1" / "dynamic", {**DYNAMIC, "seed": 0, "strategy": "hybrid", "scenario_id": "s1-v2",
                                                 "start_s": 15.17})
-    _write(tmp_path / "mission-2" / "dynamic", {**DYNAMIC, "seed": 1, "strategy": "hybrid", "scenario_id": "s1-v1"})
+    _write(tmp_path / "mission-2" / "dynamic", {**DYNAMIC, "seed": 1, "strategy": "hybrid", "scenario_id": "s1-v2"})
     assert main(["compare", "--no-run", str(tmp_path)]) == 0
     text = (tmp_path / "compare.md").read_text()
     assert "In-process start: 15.17 s of sim time, the SITL's arm time (15.17 s)." in text
     assert "In-process start: 0.00 s of sim time; **not aligned**: the SITL armed at 18.19 s." in text
     assert not runs
     assert main(["compare", str(tmp_path)]) == 0
-    assert runs == [("s1-v1", "hybrid", 1, tmp_path / "mission-2" / "dynamic", 18.19)]
+    assert runs == [("s1-v2", "hybrid", 1, tmp_path / "mission-2" / "dynamic", 18.19)]
     text = (tmp_path / "compare.md").read_text()
     assert "In-process start: 18.19 s of sim time, the SITL's arm time (18.19 s)." in text
 

@@ -94,8 +94,9 @@ def test_osl_run_prints_measures_and_draws(tmp_path, capsys):
 def test_reaching_the_exclusion_circle_reports_the_goal_that_was_inside_it(run):
     # The tree decides again in the tick the boat reaches the circle; the estimate is the goal that
     # was inside the circle (within its radius plus the routing margin), not that next decision.
+    # Silkworm-Moth never declares, so it always ends this way there (Hybrid now often declares on mondego).
     s = catalog.load_scenario("mondego")
-    m = simulate(s, "hybrid", EpisodeSeed(0, 3, run), "kinematic").measures
+    m = simulate(s, "silkworm", EpisodeSeed(0, 3, run), "kinematic").measures
     assert m["outcome"] == "reached_exclusion"
     assert m["localisation_error_m"] <= s.exclusion_radius_m + ROUTING_MARGIN_M
 
