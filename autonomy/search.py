@@ -28,6 +28,7 @@ from autonomy.mission_log import MissionLog
 from autonomy.ports import ConductivitySensor, Point, Sample, Vehicle
 from autonomy.routing import RoutedVehicle
 from autonomy.strategies.mission import NAMESPACE, Mission, MissionStatus
+from autonomy.tick_inputs import TickInputs
 
 
 class Outcome(enum.StrEnum):
@@ -69,6 +70,7 @@ class SearchResult:
     zone: ExclusionZone | None
     routed: RoutedVehicle
     extra: dict[str, Any] = field(default_factory=dict)
+    inputs: TickInputs | None = None  # what the tree saw at each tick, for a replay (autonomy.replay)
 
 
 Wait = Callable[[float], Outcome | None]
@@ -99,10 +101,13 @@ class Search:
         self.start_s = vehicle.time_s
         self.next_tick_s = self.start_s + tick_period_s
         self.log.observe(0.0, *vehicle.position_m(), None)
+        self.inputs = TickInputs()
+        self.inputs.observe(vehicle, sensor)
 
     def tick(self) -> Outcome | None:
         """One tick: follow the route, tick the tree, log, apply the end-of-search rule."""
         self.next_tick_s += self.tick_period_s
+        self.inputs.observe(self.vehicle, self.sensor)
         self.routed.follow()
         status = self.mission.tick()
         v = self.vehicle
@@ -122,7 +127,8 @@ class Search:
                           uncertainty_m=uncertainty, source_xy=None if self.truth is None else self.truth.source_xy)
         if hold_error:
             result["hold_error"] = hold_error
-        return SearchResult(outcome, result, self.log, self.mission, self.belief, self.routed.zone, self.routed)
+        return SearchResult(outcome, result, self.log, self.mission, self.belief, self.routed.zone, self.routed,
+                            inputs=self.inputs)
 
 
 def run_search(vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, search: SearchParams,

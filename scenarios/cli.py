@@ -76,7 +76,7 @@ def build_parser(boat_only: bool = False) -> argparse.ArgumentParser:
     mission_app.add_parser(sub, " (a name is looked up in the scenario folders)")
     if boat_only:
         return parser
-    from scenarios import compare, demo_app, plume_plot, run_app, sitl_app, tree_picture
+    from scenarios import compare, demo_app, plume_plot, replay, run_app, sitl_app, tree_picture
 
     scen = sub.add_parser("scenarios", help="list and show the scenario catalog")
     scen_sub = scen.add_subparsers(dest="action", required=True, metavar="ACTION")
@@ -91,6 +91,7 @@ def build_parser(boat_only: bool = False) -> argparse.ArgumentParser:
     demo_app.add_parsers(sub)
     compare.add_parser(sub)
     tree_picture.add_parser(sub)
+    replay.add_parser(sub)
     return parser
 
 

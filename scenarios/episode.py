@@ -36,6 +36,7 @@ import numpy as np
 from autonomy.exclusion import ExclusionZone
 from autonomy.field import Probe
 from autonomy.ports import Point, Sample, at_goal
+from autonomy.replay import decision_row
 from autonomy.search import Outcome, Search, SearchResult, Truth
 from autonomy.seeding import EpisodeSeed
 from autonomy.strategies.mission import NAMESPACE, NEEDS_BELIEF, Mission
@@ -135,9 +136,11 @@ class Episode:
         return Outcome(self.measures["outcome"])
 
     def record(self) -> dict[str, Any]:
-        """The campaign record: measures, trajectory and detections as plain lists."""
+        """The campaign record: measures, trajectory and detections as plain lists, and the decisions
+        (exact: ``osl replay`` compares a replay with them)."""
         return {**self.measures, "trajectory": np.round(self.trajectory, 2).tolist(),
-                "detections": np.round(self.detections[:MAX_DETECTIONS_KEPT], 3).tolist()}
+                "detections": np.round(self.detections[:MAX_DETECTIONS_KEPT], 3).tolist(),
+                "decisions": [decision_row(d) for d in self.mission.record]}
 
 
 def _start_ticks(start_s: float, rate_hz: float) -> int:

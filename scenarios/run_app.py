@@ -34,6 +34,14 @@ def _run(args: argparse.Namespace) -> int:
         from scenarios.episode_plot import plot_episode
 
         print(f"wrote {plot_episode(episode, args.plot)}", file=sys.stderr)
+    if args.animate:
+        from autonomy.animation import animate
+        from scenarios.replay import episode_setup
+
+        setup = episode_setup(scenario, args.strategy, seed, episode.result)
+        title = f"{scenario.id} {args.strategy} seed {args.seed}"
+        out = animate(episode.result.inputs, setup, args.animate, title=title)
+        print(f"wrote {out}", file=sys.stderr)
     return 0
 
 
@@ -78,6 +86,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--run-index", type=int, default=0, help="replay a campaign episode: its run index")
     run.add_argument("--mode", choices=MODES, default="kinematic")
     run.add_argument("--plot", metavar="PNG", help="write the trajectory over the plume here")
+    run.add_argument("--animate", metavar="GIF|MP4", help="write an animation of the episode (its replay) here")
     run.add_argument("--json", nargs="?", const="measures", choices=("measures", "full"),
                      help="print the measures (or the full record) as JSON instead of a table")
     run.set_defaults(handler=_run)

@@ -136,6 +136,16 @@ def main(args: argparse.Namespace) -> int:
     from autonomy.app.records import print_measures, save_mission
 
     save_mission(result, log_dir, config, title=f"{config.id} {args.strategy} via {args.connect}")
+    from autonomy.replay import save_replay_inputs
+
+    save_replay_inputs(result, log_dir, field_path=args.field_path, strategy=args.strategy,
+                       filter_seed=(args.seed, 0, 0) if args.strategy in NEEDS_BELIEF else None,
+                       acceptance_radius_m=result.routed.inner.acceptance_radius_m,
+                       tick_period_s=1.0 / config.probe.rate_hz, truth=truth)
+    if args.animate:
+        from autonomy.animation import animate_mission
+
+        console.print(f"wrote {animate_mission(log_dir, args.animate)}")
     print_measures(result.measures, console=Console())
     console.print(f"logs and pictures in {log_dir}")
     if result.outcome is Outcome.INTERRUPTED:
@@ -232,5 +242,7 @@ def add_parser(sub: argparse._SubParsersAction, field_ref_help: str = "") -> arg
     p.add_argument("--warm-up", action="store_true",
                    help="only load (on a fresh install: compile) the belief's kernels, then exit; every mission "
                    "does this before it connects, an image build can do it once (docker/Dockerfile)")
+    p.add_argument("--animate", metavar="GIF|MP4",
+                   help="after the mission, replay its log into this animation (MP4 needs ffmpeg)")
     p.set_defaults(handler=main)
     return p
