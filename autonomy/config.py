@@ -130,10 +130,41 @@ class StrategyParams:
     infotaxis_cell_m: float = field(
         default=1.0, metadata=spec("Infotaxis entropy grid cell over (x_s, y_s)", "m", gt=0)
     )
+    contact_mean_in_s: float = field(
+        default=20.0, metadata=spec("Weighted: mean time in the plume before the agent leaves it (contact filter)",
+                                    "s", gt=0)
+    )
+    contact_mean_out_s: float = field(
+        default=60.0, metadata=spec("Weighted: mean time out of the plume before the agent meets it again", "s",
+                                    gt=0)
+    )
+    contact_p_detect_in: float = field(
+        default=0.3, metadata=spec("Weighted: probability that a reading inside the plume reaches tau_d "
+                                   "(the plume's intermittency)", "", gt=0, max=1)
+    )
+    contact_p_detect_out: float = field(
+        default=0.01, metadata=spec("Weighted: probability that a reading outside the plume reaches tau_d "
+                                    "(false alarms)", "", min=0, max=1)
+    )
+    map_cell_m: float = field(default=2.0, metadata=spec("Weighted: cell of the map of readings", "m", gt=0))
+    map_decay_s: float = field(
+        default=120.0, metadata=spec("Weighted: readings on the map fade by e every this long", "s", gt=0)
+    )
+    map_radius_m: float = field(
+        default=6.0, metadata=spec("Weighted: a crossflow side's promise is the map's evidence within this "
+                                   "radius of its goal", "m", gt=0)
+    )
+    withdraw_uncertainty_factor: float = field(
+        default=1.5, metadata=spec("Weighted: the declaration is withdrawn while its ellipse is flown if U_t "
+                                   "exceeds this many times theta_1 (or the estimate moves theta_2 away)", "",
+                                   min=1)
+    )
 
     def __post_init__(self) -> None:
         if not self.min_step_m <= self.max_step_m:
             raise ValueError("min_step_m must not exceed max_step_m")
+        if not self.contact_p_detect_out < self.contact_p_detect_in:
+            raise ValueError("contact_p_detect_out must be below contact_p_detect_in")
 
 
 @dataclass(frozen=True)

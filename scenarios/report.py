@@ -22,7 +22,7 @@ from autonomy.measures import MEASURES, TABLE2
 from scenarios.records import RECORDS_FILE, Record, load_records
 
 METRICS: tuple[tuple[str, str], ...] = tuple((key, MEASURES[key].heading) for key in TABLE2)
-STRATEGY_LETTERS = {"fast_cognitive": "F", "hybrid": "H", "silkworm": "S", "infotaxis": "I"}
+STRATEGY_LETTERS = {"fast_cognitive": "F", "hybrid": "H", "silkworm": "S", "infotaxis": "I", "weighted": "W"}
 
 
 @dataclass(frozen=True)

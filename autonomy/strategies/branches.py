@@ -3,6 +3,8 @@ branch, Source Declaration and Memory Recovery."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import py_trees
 
 from autonomy.config import SearchParams, StrategyParams
@@ -19,6 +21,9 @@ from autonomy.strategies.leaves.moving import Moving
 from autonomy.strategies.leaves.perceive import EvaluatingOdourState, PlumeNotFound, Sensing
 from autonomy.strategies.leaves.plume_search import ZigZagUpflow
 from autonomy.strategies.leaves.recover import RecoveryConditions, ReturnToContact
+
+Evaluator = Callable[[], py_trees.behaviour.Behaviour]
+"""Makes the leaf that turns readings into the detection and contact state (one per branch)."""
 
 
 def declaration_branch(search: SearchParams, params: StrategyParams, namespace: str, *,
@@ -43,24 +48,33 @@ def recovery_branch(search: SearchParams, params: StrategyParams, namespace: str
         RecoveryConditions(search, namespace=namespace), ReturnToContact(search, params, namespace=namespace)])
 
 
-def plume_search_branch(search: SearchParams, params: StrategyParams, namespace: str) -> py_trees.behaviour.Behaviour:
+def plume_search_branch(search: SearchParams, params: StrategyParams, namespace: str, *,
+                        evaluate: Evaluator | None = None) -> py_trees.behaviour.Behaviour:
     """→ Initial Plume Search: sense, and zig-zag upflow until the first detection."""
     return py_trees.composites.Sequence("Initial Plume Search", memory=False, children=[
-        Sensing(params, namespace=namespace),
-        EvaluatingOdourState(search, contact_hold_s=params.contact_hold_s, namespace=namespace),
+        Sensing(params, namespace=namespace), _evaluator(search, params, namespace, evaluate),
         PlumeNotFound(namespace=namespace), ZigZagUpflow(search, params, namespace=namespace)])
 
 
 def reactive_branch(name: str, search: SearchParams, params: StrategyParams, deliberative: py_trees.behaviour.Behaviour,
-                    *, on_onset: bool, on_loss: bool, namespace: str) -> py_trees.behaviour.Behaviour:
+                    *, on_onset: bool, on_loss: bool, namespace: str, evaluate: Evaluator | None = None,
+                    due: py_trees.behaviour.Behaviour | None = None) -> py_trees.behaviour.Behaviour:
     """‖ the reactive decision branch: Sensing, Evaluating Odour State, Trigger Conditions (which run
     the deliberative branch when a decision is due) and Moving, all ticked every tick in that order, so
-    a decision taken on a reading moves the boat in the same tick. Succeeds once the source is declared."""
+    a decision taken on a reading moves the boat in the same tick. Succeeds once the source is declared.
+    ``evaluate`` makes the odour-state leaf (default: Evaluating Odour State), ``due`` replaces the
+    trigger conditions' No Decision Due?."""
     moving = Moving(namespace=namespace)
-    triggers = py_trees.composites.Selector("Trigger Conditions", memory=False, children=[
-        NoDecisionDue(on_onset=on_onset, on_loss=on_loss, namespace=namespace), deliberative])
+    due = due or NoDecisionDue(on_onset=on_onset, on_loss=on_loss, namespace=namespace)
+    triggers = py_trees.composites.Selector("Trigger Conditions", memory=False, children=[due, deliberative])
     return py_trees.composites.Parallel(
         name, policy=py_trees.common.ParallelPolicy.SuccessOnSelected([moving], synchronise=False),
-        children=[Sensing(params, namespace=namespace),
-                  EvaluatingOdourState(search, contact_hold_s=params.contact_hold_s, namespace=namespace),
+        children=[Sensing(params, namespace=namespace), _evaluator(search, params, namespace, evaluate),
                   triggers, moving])
+
+
+def _evaluator(search: SearchParams, params: StrategyParams, namespace: str,
+               evaluate: Evaluator | None) -> py_trees.behaviour.Behaviour:
+    if evaluate is not None:
+        return evaluate()
+    return EvaluatingOdourState(search, contact_hold_s=params.contact_hold_s, namespace=namespace)

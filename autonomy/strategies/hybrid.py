@@ -65,7 +65,7 @@ class CrossflowVector(Decide):
 
     def decide(self) -> Move:
         p, here = self.parameters, self.helm.position_m()
-        sign = next_crossflow_sign(self.bb.get("state/crossflow_sign"), here, p, self.search.flow_direction_rad)
+        sign = self.choose_sign(here)
         goal, length, angle = self._goal(here, sign)
         if self._outside_m(goal) > 0:
             other = self._goal(here, -sign)
@@ -77,6 +77,11 @@ class CrossflowVector(Decide):
         self.bb.set("state/crossflow_sign", sign)
         return Move((goal,), {"length_m": length, "angle_rad": angle, "sign": sign,
                               "far_edge_distance_m": p.far_edge_distance_m})
+
+    def choose_sign(self, here: Point) -> int:
+        """The side of this leg: the other side of the last one (the first: the farther boundary)."""
+        return next_crossflow_sign(self.bb.get("state/crossflow_sign"), here, self.parameters,
+                                   self.search.flow_direction_rad)
 
     def _goal(self, here: Point, sign: int) -> tuple[Point, float, float]:
         return moves.crossflow_goal(here, self.parameters.estimate_m, self.parameters.far_edge_distance_m, sign,

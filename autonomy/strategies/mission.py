@@ -18,7 +18,7 @@ from py_trees.common import Access, Status
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.ports import ConductivitySensor, Vehicle
-from autonomy.strategies import fast_cognitive, hybrid, infotaxis, silkworm
+from autonomy.strategies import fast_cognitive, hybrid, infotaxis, silkworm, weighted
 from autonomy.strategies.helm import Helm
 from autonomy.strategies.records import DecisionRecord
 from autonomy.strategies.state import KEYS, NAMESPACE
@@ -30,8 +30,9 @@ STRATEGIES: dict[str, Builder] = {
     "fast_cognitive": fast_cognitive.build,
     "silkworm": silkworm.build,
     "infotaxis": infotaxis.build,
+    "weighted": weighted.build,
 }
-NEEDS_BELIEF = frozenset({"hybrid", "fast_cognitive", "infotaxis"})
+NEEDS_BELIEF = frozenset({"hybrid", "fast_cognitive", "infotaxis", "weighted"})
 
 
 def create_tree(name: str, search: SearchParams, strategy_params: StrategyParams, *,

@@ -143,3 +143,20 @@ def path_length_m(start: Point, waypoints: tuple[Point, ...]) -> float:
         total += distance_m(here, p)
         here = p
     return total
+
+
+def blend_goal(position: Point, goal_a: Point, goal_b: Point, weight_a: float,
+               params: StrategyParams) -> tuple[Point, float, float]:
+    """The goal of the step ``weight_a`` x (goal_a - position) + (1 - weight_a) x (goal_b - position),
+    its length clamped to [min_step_m, max_step_m]; when the two steps cancel, the heavier one's
+    direction. Returns (goal, length, heading)."""
+    if not 0.0 <= weight_a <= 1.0:
+        raise ValueError(f"weight_a must be in [0, 1], got {weight_a!r}")
+    dx = weight_a * (goal_a[0] - position[0]) + (1.0 - weight_a) * (goal_b[0] - position[0])
+    dy = weight_a * (goal_a[1] - position[1]) + (1.0 - weight_a) * (goal_b[1] - position[1])
+    if math.hypot(dx, dy) < 1e-9:
+        heavier = goal_a if weight_a >= 0.5 else goal_b
+        dx, dy = heavier[0] - position[0], heavier[1] - position[1]
+    angle = math.atan2(dy, dx)
+    length = clamp_step(math.hypot(dx, dy), params)
+    return leg(position, angle, length), length, angle

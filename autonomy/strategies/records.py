@@ -37,6 +37,7 @@ class Trigger(enum.StrEnum):
     ARRIVAL = "arrival"  # the previous goal was reached
     DETECTION = "detection"  # the detection state changed and pre-empted the move
     TIMEOUT = "timeout"  # the previous goal was not reached in its time budget (mission clock)
+    WITHDRAWAL = "withdrawal"  # the belief diverged while the declaration ellipse was flown (Weighted)
 
 
 @dataclass(frozen=True)

@@ -96,4 +96,9 @@ KEYS: dict[str, tuple[str, Callable[[], Any]]] = {
     "plan_waypoint": ("index of the plan waypoint being flown", lambda: 0),
     "moth/casts": ("Silkworm-Moth cast legs flown since the last surge", lambda: 0),
     "moth/spiral_legs": ("Silkworm-Moth spiral legs flown since the last surge", lambda: 0),
+    "weighted/filter": ("Weighted: the contact filter (ContactFilter), made at the first reading", lambda: None),
+    "weighted/map": ("Weighted: the map of readings (ReadingMap), made at the first reading", lambda: None),
+    "weighted/p_contact": ("Weighted: P(in the plume) after the newest reading", lambda: 0.0),
+    "weighted/recovered_cells": ("Weighted: map cells Memory Recovery has already gone back to", set),
+    "weighted/withdrawals": ("Weighted: declarations withdrawn because the belief diverged", lambda: 0),
 }

@@ -88,7 +88,8 @@ class DeclarationEllipse(Decide):
         r_across = max(self.params.ellipse_scale * across, self.params.ellipse_min_radius_m)
         waypoints = moves.ellipse_waypoints(p.estimate_m, r_along, r_across, phi, self.params.ellipse_points,
                                             self.helm.position_m())
-        return Move(waypoints, {"r_along_m": r_along, "r_across_m": r_across, "uncertainty_m": p.uncertainty_m})
+        return Move(waypoints, {"r_along_m": r_along, "r_across_m": r_across, "uncertainty_m": p.uncertainty_m,
+                                "centre_x_m": p.estimate_m[0], "centre_y_m": p.estimate_m[1]})
 
 
 class BeliefConverged(Condition):

@@ -84,18 +84,20 @@ class EvaluatingOdourState(OslBehaviour):
         detected = c >= self.tau_d
         if detected:
             self.bb.get("state/memory").append(Contact(sample.time_s, self.helm.position_m(), c))
-            if not self.bb.get("state/contact"):
-                self.bb.set("state/onsets", self.bb.get("state/onsets") + 1)
             self.bb.set("state/plume_found", True)
             self.bb.set("state/last_detection_s", sample.time_s)
-            contact = True
-        else:
-            contact = sample.time_s - self.bb.get("state/last_detection_s") < self.hold_s
+        contact = self.in_contact(sample, detected)
+        if contact and not self.bb.get("state/contact"):
+            self.bb.set("state/onsets", self.bb.get("state/onsets") + 1)
         self.bb.set("state/detected", detected)
         self.bb.set("state/contact", contact)
         self.bb.set("state/concentration_gpm3", c)
         self.feedback_message = "detecting" if detected else ("in contact" if contact else "no detection")
         return Status.SUCCESS
+
+    def in_contact(self, sample: Sample, detected: bool) -> bool:
+        """The contact state after a valid reading: a detection, or one within the hold."""
+        return detected or sample.time_s - self.bb.get("state/last_detection_s") < self.hold_s
 
 
 class PlumeNotFound(Condition):
