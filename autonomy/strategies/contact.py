@@ -5,7 +5,8 @@ agent enters the plume at the rate 1 / ``mean_out_s`` and leaves it at the rate 
 (exponential dwell times, so the transition probabilities over a gap dt are 1 - exp(-dt / mean)); in
 the plume a reading reaches tau_d with probability ``p_detect_in`` (the plume's intermittency: a
 patchy plume is often below tau_d at a point inside it), outside with ``p_detect_out`` (false
-alarms). After each reading, the forward algorithm gives P(in the plume | every reading so far):
+alarms). Before the first reading P(in) is the chain's long-run fraction of time in the plume
+(unless given); after each reading, the forward algorithm gives P(in the plume | every reading so far):
 the contact probability. A single miss inside a patchy plume lowers it a little, a run of misses
 a lot: no fixed hold time.
 
@@ -26,17 +27,18 @@ class ContactFilter:
     """P(in the plume) from the detection history; :meth:`update` once per reading."""
 
     def __init__(self, *, mean_in_s: float, mean_out_s: float, p_detect_in: float, p_detect_out: float,
-                 p_in: float = 0.0) -> None:
+                 p_in: float | None = None) -> None:
         for name, value in (("mean_in_s", mean_in_s), ("mean_out_s", mean_out_s)):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0 s, got {value!r}")
+        self.mean_in_s, self.mean_out_s = float(mean_in_s), float(mean_out_s)
+        p_in = self.stationary if p_in is None else p_in
         for name, value in (("p_detect_in", p_detect_in), ("p_detect_out", p_detect_out), ("p_in", p_in)):
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be a probability in [0, 1], got {value!r}")
         if not p_detect_out < p_detect_in:
             raise ValueError(f"p_detect_out ({p_detect_out}) must be below p_detect_in ({p_detect_in}): "
                              "a detection must be evidence of the plume")
-        self.mean_in_s, self.mean_out_s = float(mean_in_s), float(mean_out_s)
         self.p_detect_in, self.p_detect_out = float(p_detect_in), float(p_detect_out)
         self.p_in = float(p_in)
         self.time_s: float | None = None

@@ -93,7 +93,7 @@ def _closest_approach_m(xy: list[tuple[float, float]], s: catalog.Scenario) -> f
 
 
 @pytest.mark.parametrize(("scenario", "strategy", "seed", "in_process"),
-                         [("mondego", "hybrid", 1, True), ("s1", "hybrid", 2, False)])
+                         [("mondego", "hybrid", 1, True), ("s1", "hybrid", 2, False), ("s1", "weighted", 2, False)])
 def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed, in_process):
     s = catalog.load_scenario(scenario)
     sitl = sitl_factory(scenario, seed)
@@ -121,8 +121,13 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     # the kernels compiled before the search (warm-up), not inside it (the paper's computation time)
     assert m["warmup_s"] > m["computation_time_s"], m
     assert m["sensor_stats"]["readings"] > 0 and m["sensor_stats"]["bad_lines"] == 0
-    for name in ("trajectory.png", "readings.png", "trajectory.csv", "samples.csv", "decisions.jsonl"):
+    for name in ("trajectory.png", "readings.png", "trajectory.csv", "samples.csv", "decisions.jsonl", "ticks.csv",
+                 "replay.json"):
         assert (mission_dir / name).stat().st_size > 0
+    # the boat's decisions re-derived from what it recorded it saw (osl replay)
+    from scenarios.cli import main
+
+    assert main(["replay", str(mission_dir)]) == 0
 
     # ground truth: the hull (0.8 m long) never enters the exclusion circle
     with (sitl.log / "truth.csv").open() as f:
