@@ -6,10 +6,12 @@ world stepped one sensor period per tick, the mission clock its sim time) and th
 ``wait``, the caller's way of letting the mission clock reach the next tick (stepping the world, or
 waiting on the link), and what it may report instead (the link lost, the operator's stop).
 
-Each tick: follow the exclusion route (:meth:`RoutedVehicle.follow`), tick the tree, log the
-position and the newest sample on the mission clock (time since the search started), and apply the
-end-of-search rule (:func:`end_of_search`). At the end the boat holds, and the paper's measures are
-derived from the log and the decision record (:func:`autonomy.measures.measures`).
+Each tick: read the vehicle's clock and position and the newest sample once (the tree's view of the
+tick, recorded for ``osl replay``: :mod:`autonomy.tick_inputs`), follow the exclusion route
+(:meth:`RoutedVehicle.follow`), tick the tree, log the position and the newest sample on the mission
+clock (time since the search started), and apply the end-of-search rule (:func:`end_of_search`).
+At the end the boat holds, and the paper's measures are derived from the log and the decision record
+(:func:`autonomy.measures.measures`).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from autonomy.mission_log import MissionLog
 from autonomy.ports import ConductivitySensor, Point, Sample, Vehicle
 from autonomy.routing import RoutedVehicle
 from autonomy.strategies.mission import NAMESPACE, Mission, MissionStatus
-from autonomy.tick_inputs import TickInputs
+from autonomy.tick_inputs import TickInputs, TickView
 
 
 class Outcome(enum.StrEnum):
@@ -94,20 +96,20 @@ class Search:
         self.vehicle, self.sensor, self.belief = vehicle, sensor, belief
         self.caps, self.truth, self.on_tick = caps, truth, on_tick
         self.tick_period_s = tick_period_s
-        self.routed = RoutedVehicle(vehicle, zone)
-        self.mission = Mission(strategy, self.routed, sensor, belief, search, strategy_params, cpu_clock=cpu_clock,
+        self.inputs = TickInputs()
+        self.view = TickView(vehicle, sensor, self.inputs)  # what the tree sees: read once per tick
+        self.routed = RoutedVehicle(self.view, zone)
+        self.mission = Mission(strategy, self.routed, self.view, belief, search, strategy_params, cpu_clock=cpu_clock,
                                namespace=namespace)
         self.log = MissionLog(search.tau_d_gpm3, trajectory_period_s)
-        self.start_s = vehicle.time_s
+        self.start_s = self.view.time_s
         self.next_tick_s = self.start_s + tick_period_s
         self.log.observe(0.0, *vehicle.position_m(), None)
-        self.inputs = TickInputs()
-        self.inputs.observe(vehicle, sensor)
 
     def tick(self) -> Outcome | None:
         """One tick: follow the route, tick the tree, log, apply the end-of-search rule."""
         self.next_tick_s += self.tick_period_s
-        self.inputs.observe(self.vehicle, self.sensor)
+        self.view.refresh()
         self.routed.follow()
         status = self.mission.tick()
         v = self.vehicle

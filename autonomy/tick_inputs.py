@@ -1,11 +1,12 @@
-"""What the tree saw at each tick, recorded as it runs and played back for a replay.
+"""What the tree sees at each tick, held still for the tick, recorded, and played back for a replay.
 
 A strategy's decisions are a function of what its ports answer: the vehicle's clock and position
 (and, through ``goal_reached``, the distance to the goal it was sent) and the probe's newest sample.
-:class:`TickInputs` records those answers once per tick (at the start of the tick, before the route
-is followed and the tree ticked), in full precision; :class:`ReplayVehicle` and
-:class:`ReplaySensor` answer them again from the record, so that the same belief and tree on the
-same inputs take the same decisions (``autonomy.replay``).
+On the boat these change under the tree's feet (MAVSDK's telemetry and the probe's reader are
+threads), so the search reads them once at the start of each tick into a :class:`TickView`, which
+answers every question of that tick, and records them in :class:`TickInputs`, in full precision.
+:class:`ReplayVehicle` and :class:`ReplaySensor` answer them again from the record, so that the same
+belief and tree on the same inputs take the same decisions (``autonomy.replay``).
 
 The vehicle's clock is the raw ``Vehicle.time_s`` (not the mission clock); a tick with no sample yet
 has NaN in the sample columns. Row 0 is the state when the search started (no tick yet).
@@ -30,11 +31,9 @@ class TickInputs:
     def __init__(self) -> None:
         self._rows: list[tuple[float, float, float, float, float]] = []
 
-    def observe(self, vehicle: Vehicle, sensor: ConductivitySensor) -> None:
-        x, y = vehicle.position_m()
-        sample = sensor.latest()
+    def append(self, time_s: float, position_m: Point, sample: Sample | None) -> None:
         t_sample, c = (math.nan, math.nan) if sample is None else (sample.time_s, sample.concentration_gpm3)
-        self._rows.append((float(vehicle.time_s), float(x), float(y), float(t_sample), float(c)))
+        self._rows.append((float(time_s), float(position_m[0]), float(position_m[1]), float(t_sample), float(c)))
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -143,3 +142,53 @@ class ReplaySensor:
     def latest(self) -> Sample | None:
         t, c = self.vehicle.rows[self.vehicle.row, 3:5]
         return None if math.isnan(t) else Sample(float(t), float(c))
+
+
+class TickView:
+    """The vehicle and the probe as the tree sees them during one tick: :meth:`refresh` (at the start
+    of each tick) reads the clock, the position and the newest sample once and records them; every
+    question until the next refresh gets those answers. Goals and holds go to the vehicle at once.
+
+    "Goal reached" is :func:`autonomy.ports.at_goal` on the tick's position with the vehicle's
+    ``acceptance_radius_m`` (the episode's and the MAVSDK vehicle's own definition); a vehicle
+    without that attribute answers itself (live, so not replayable exactly).
+    """
+
+    def __init__(self, vehicle: Vehicle, sensor: ConductivitySensor, inputs: TickInputs) -> None:
+        self.vehicle, self.sensor, self.inputs = vehicle, sensor, inputs
+        self.acceptance_radius_m = getattr(vehicle, "acceptance_radius_m", None)
+        self.goal: Point | None = None
+        self.refresh()
+
+    def refresh(self) -> None:
+        self._time_s = float(self.vehicle.time_s)
+        x, y = self.vehicle.position_m()
+        self._position = (float(x), float(y))
+        self._sample = self.sensor.latest()
+        self.inputs.append(self._time_s, self._position, self._sample)
+
+    @property
+    def time_s(self) -> float:
+        return self._time_s
+
+    def position_m(self) -> Point:
+        return self._position
+
+    def heading_rad(self) -> float:
+        return self.vehicle.heading_rad()
+
+    def goto(self, x_m: float, y_m: float) -> None:
+        self.vehicle.goto(x_m, y_m)
+        self.goal = (x_m, y_m)
+
+    def goal_reached(self) -> bool:
+        if self.acceptance_radius_m is None:
+            return self.vehicle.goal_reached()
+        return at_goal(self._position, self.goal, self.acceptance_radius_m)
+
+    def hold(self) -> None:
+        self.vehicle.hold()
+        self.goal = None
+
+    def latest(self) -> Sample | None:
+        return self._sample
