@@ -140,7 +140,7 @@ class Episode:
         (exact: ``osl replay`` compares a replay with them)."""
         return {**self.measures, "trajectory": np.round(self.trajectory, 2).tolist(),
                 "detections": np.round(self.detections[:MAX_DETECTIONS_KEPT], 3).tolist(),
-                "decisions": [decision_row(d) for d in self.mission.record]}
+                "decision_log": [decision_row(d) for d in self.mission.record]}
 
 
 def _start_ticks(start_s: float, rate_hz: float) -> int:

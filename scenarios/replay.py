@@ -97,7 +97,7 @@ def from_campaign(path: str | Path, selector: str, scenario_dirs=()) -> Recorded
     if not np.array_equal(np.round(episode.trajectory, 2), np.array(rec["trajectory"], dtype=float)):
         notes.append(f"the episode simulated again does not follow the recorded trajectory (recorded with "
                      f"revision {rec.get('revision', '?')}): the world or the code has changed")
-    decisions = rec.get("decisions")
+    decisions = rec.get("decision_log")
     if decisions is None:
         notes.append("the record holds no decisions (written before they were recorded): compared with the "
                      "episode simulated again")
