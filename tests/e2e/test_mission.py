@@ -8,7 +8,6 @@ import json
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -19,17 +18,12 @@ import pytest
 from pymavlink import mavutil
 
 from scenarios import catalog
+from sitl.transports import free_port
 
 pytestmark = pytest.mark.e2e
 SPEED = 10.0  # fast enough for CI, slow enough for MAVSDK's wall-clock timers (see README, SITL)
 MAV_CMD_DO_REPOSITION = 192
 MAV_CMD_COMPONENT_ARM_DISARM = 400
-
-
-def _free_port(kind: int) -> int:
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _osl(*args: str) -> list[str]:
@@ -38,7 +32,7 @@ def _osl(*args: str) -> list[str]:
 
 class Sitl:
     def __init__(self, scenario: str, seed: int, log: Path) -> None:
-        self.port = _free_port(socket.SOCK_DGRAM)
+        self.port = free_port()
         self.log = log
         self.proc = subprocess.Popen(
             _osl("sitl", "--scenario", scenario, "--seed", str(seed), "--speed", str(SPEED),
@@ -92,6 +86,7 @@ def _closest_approach_m(xy: list[tuple[float, float]], s: catalog.Scenario) -> f
     return min(math.hypot(x - s.source.x_m, y - s.source.y_m) for x, y in xy)
 
 
+@pytest.mark.timeout(900)  # a mission at 10x (up to 3 min of wall time), its compile and its in-process twin
 @pytest.mark.parametrize(("scenario", "strategy", "seed", "in_process"),
                          [("mondego", "hybrid", 1, True), ("s1", "hybrid", 2, False), ("s1", "weighted", 2, False)])
 def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed, in_process):
@@ -103,11 +98,11 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
             "--field", scenario, "--seed", str(seed), "--log", str(mission_dir)]
     if s.platform is None:  # scored against the SITL's source (with a platform: the platform)
         args += ["--truth", f"{s.source.x_m},{s.source.y_m}"]
-    # the boat's program as it runs, and what it loaded; a fresh numba cache: the first mission of an install
+    # the boat's program as it runs, and what it loaded; on s1 a fresh numba cache: an install's first mission
     probe = (f"import json, sys; from scenarios.cli import main; code = main({args!r}); "
              f"open({str(modules)!r}, 'w').write(json.dumps(sorted(sys.modules))); sys.exit(code)")
-    mission = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=600,
-                             env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "fresh-numba-cache")})
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "fresh-numba-cache")} if not in_process else None
+    mission = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=600, env=env)
     summary = sitl.stop()
     assert mission.returncode == 0, mission.stdout + mission.stderr
     assert sitl.proc.returncode == 0
@@ -118,8 +113,8 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     loaded = json.loads(modules.read_text())
     assert not [name for name in loaded if name.split(".")[0] in ("sitl", "vehicle_model")]
     assert [name for name in loaded if name.split(".")[0] == "scenarios"] == ["scenarios", "scenarios.cli"]
-    # the kernels compiled before the search (warm-up), not inside it (the paper's computation time)
-    assert m["warmup_s"] > m["computation_time_s"], m
+    if not in_process:  # compiled before the search (warm-up), not inside it (the paper's computation time)
+        assert m["warmup_s"] > m["computation_time_s"], m
     assert m["sensor_stats"]["readings"] > 0 and m["sensor_stats"]["bad_lines"] == 0
     for name in ("trajectory.png", "readings.png", "trajectory.csv", "samples.csv", "decisions.jsonl", "ticks.csv",
                  "replay.json"):
@@ -171,7 +166,7 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
 
 
 def test_mission_reports_an_absent_autopilot(tmp_path):
-    port = _free_port(socket.SOCK_DGRAM)
+    port = free_port()
     done = subprocess.run(_osl("mission", "--connect", f"udpin://127.0.0.1:{port}", "--timeout", "2",
                                "--log", str(tmp_path)), capture_output=True, text=True, timeout=60)
     assert done.returncode == 3

@@ -1,4 +1,4 @@
-"""The MAVLink mission protocol, vehicle side: transfers and item conversion.
+"""Mission items, vehicle side: what an uploaded item is and what the autopilot makes of it.
 
 Items are kept as uploaded (``RawItem``, in the ``MISSION_ITEM_INT`` convention: global
 frames carry degrees * 1e7, local frames metres * 1e4) so a download returns exactly what
@@ -22,8 +22,8 @@ from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import common as ml
 
-from sitl.autopilot import FenceCircle, Waypoint
 from sitl.geo import DEG_E7, LocalFrame, ned_to_enu
+from sitl.vehicle_types import FenceCircle, Waypoint
 
 GLOBAL_FRAMES = frozenset({
     ml.MAV_FRAME_GLOBAL, ml.MAV_FRAME_GLOBAL_INT, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT,
@@ -90,7 +90,11 @@ class RawItem:
     def position(self, frame: LocalFrame) -> tuple[float, float]:
         """The item's (x, y) in local ENU metres."""
         if self.frame in GLOBAL_FRAMES:
-            return frame.from_e7(self.x, self.y)
+            try:
+                return frame.from_e7(self.x, self.y)
+            except ValueError as exc:
+                code = ml.MAV_MISSION_INVALID_PARAM5_X if abs(self.x) > 90 * DEG_E7 else ml.MAV_MISSION_INVALID_PARAM6_Y
+                raise MissionError(code, f"item {self.seq}: {exc}") from None
         if self.frame == ml.MAV_FRAME_LOCAL_NED:
             east, north, _ = ned_to_enu(self.x / LOCAL_SCALE, self.y / LOCAL_SCALE)
             return east, north
@@ -158,20 +162,3 @@ def to_fence(items: list[RawItem], frame: LocalFrame) -> list[FenceCircle]:
         x, y = item.position(frame)
         circles.append(FenceCircle(x, y, float(item.param1)))
     return circles
-
-
-@dataclass
-class Upload:
-    """An upload in progress: the vehicle requests items one by one."""
-
-    link: object  # the sitl.mavlink_px4.Link it arrives on
-    partner: tuple[int, int]
-    mission_type: int
-    count: int
-    items: list[RawItem]
-    last_request_wall_s: float
-    retries: int = 0
-
-    @property
-    def next_seq(self) -> int:
-        return len(self.items)
