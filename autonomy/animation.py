@@ -150,4 +150,4 @@ def animate(inputs: TickInputs, setup: ReplaySetup, out: str | Path, *, title: s
 def animate_mission(folder: str | Path, out: str | Path, **options) -> Path:
     """The animation of a mission folder (``osl mission --log``)."""
     m = load_mission(folder)
-    return animate(m.inputs, m.setup, out, title=f"{m.config.id} {m.setup.strategy}", **options)
+    return animate(m.inputs, m.setup, out, title=m.title, **options)

@@ -27,7 +27,7 @@ from typing import Any
 
 from autonomy.config import Caps, SearchParams, StrategyParams
 from autonomy.exclusion import ExclusionZone
-from autonomy.field import FieldConfig, load_field
+from autonomy.field import load_field
 from autonomy.search import Outcome, Search, SearchResult, Truth
 from autonomy.strategies.mission import NEEDS_BELIEF
 from autonomy.tick_inputs import TICKS_FILE, ReplaySensor, ReplayVehicle, TickInputs
@@ -161,17 +161,17 @@ def save_replay_inputs(result: SearchResult, log_dir: str | Path, *, field_path:
 
 
 @dataclass(frozen=True)
-class MissionRecord:
-    """A mission folder read back: its inputs, recorded decisions, field configuration and setup."""
+class Recorded:
+    """What a replay starts from: the inputs, the recorded decisions and the setup they were taken with."""
 
-    folder: Path
+    title: str
     inputs: TickInputs
     decisions: list[dict[str, Any]]
-    config: FieldConfig
     setup: ReplaySetup
+    notes: tuple[str, ...] = ()
 
 
-def load_mission(folder: str | Path) -> MissionRecord:
+def load_mission(folder: str | Path) -> Recorded:
     """Read a mission folder; a missing or bad file is an error naming it."""
     folder = Path(folder)
     for name in (REPLAY_FILE, TICKS_FILE):
@@ -191,8 +191,8 @@ def load_mission(folder: str | Path) -> MissionRecord:
         zone=None if z is None else ExclusionZone(z["x_m"], z["y_m"], z["radius_m"], margin_m=z["margin_m"]),
         truth=None if t is None else Truth(tuple(t["source_xy"]), t["pass_radius_m"], t["success_radius_m"]),
         make_belief=config.make_belief)
-    return MissionRecord(folder, TickInputs.load(folder / TICKS_FILE), read_decisions(folder / DECISIONS_FILE),
-                         config, setup)
+    return Recorded(f"{config.id} {setup.strategy} ({folder})", TickInputs.load(folder / TICKS_FILE),
+                    read_decisions(folder / DECISIONS_FILE), setup)
 
 
 def read_decisions(path: str | Path) -> list[dict[str, Any]]:

@@ -17,28 +17,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from autonomy.replay import ReplaySetup, compare_decisions, decision_row, load_mission, replay, what_if
+from autonomy.replay import Recorded, ReplaySetup, compare_decisions, decision_row, load_mission, replay, what_if
 from autonomy.search import SearchResult, Truth
 from autonomy.seeding import EpisodeSeed
 from autonomy.strategies.mission import NEEDS_BELIEF, STRATEGIES
-from autonomy.tick_inputs import TickInputs
 
 EXIT_DIFFERENT = 1
-
-
-@dataclass(frozen=True)
-class Recorded:
-    """What a replay starts from: the inputs, the recorded decisions and the setup they were taken with."""
-
-    title: str
-    inputs: TickInputs
-    decisions: list[dict[str, Any]]
-    setup: ReplaySetup
-    notes: tuple[str, ...] = ()
 
 
 def episode_setup(scenario, strategy: str, seed: EpisodeSeed, result: SearchResult) -> ReplaySetup:
@@ -50,11 +37,6 @@ def episode_setup(scenario, strategy: str, seed: EpisodeSeed, result: SearchResu
         zone=result.zone, make_belief=scenario.field.make_belief,
         truth=Truth((scenario.source.x_m, scenario.source.y_m), scenario.field.pass_radius_m,
                     scenario.success_radius_m))
-
-
-def from_mission(folder: str | Path) -> Recorded:
-    m = load_mission(folder)
-    return Recorded(f"{m.config.id} {m.setup.strategy} ({m.folder})", m.inputs, m.decisions, m.setup)
 
 
 def select_record(records: list[dict[str, Any]], selector: str) -> dict[str, Any]:
@@ -145,7 +127,7 @@ def main(args: argparse.Namespace) -> int:
     console = Console()
     try:
         recorded = from_campaign(args.path, args.episode, args.scenario_dir) if args.episode \
-            else from_mission(args.path)
+            else load_mission(args.path)
         other = with_changes(recorded.setup, args.strategy, args.set) if args.strategy or args.set else None
     except (ValueError, FileNotFoundError, KeyError) as exc:
         print(f"osl replay: error: {exc}", file=sys.stderr)

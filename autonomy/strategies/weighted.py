@@ -41,12 +41,12 @@ from autonomy.strategies import moves
 from autonomy.strategies.branches import declaration_branch, plume_search_branch, reactive_branch
 from autonomy.strategies.contact import ContactFilter, ReadingMap
 from autonomy.strategies.hybrid import CrossflowVector
-from autonomy.strategies.leaves.base import Condition
 from autonomy.strategies.leaves.decide import Decide, DeriveParameters, NoDecisionDue
 from autonomy.strategies.leaves.perceive import EvaluatingOdourState
+from autonomy.strategies.leaves.recover import RecoveryConditions
 from autonomy.strategies.moves import Point
 from autonomy.strategies.records import Behaviour, Trigger
-from autonomy.strategies.state import BeliefParameters, Move, Plan
+from autonomy.strategies.state import Move, Plan
 
 CONTACT_THRESHOLD = 0.5  # P(in the plume) at which contact begins and ends (decision triggers, labels)
 MAP_MARGIN_M = 20.0  # the map covers the prior's box and this much around it
@@ -116,21 +116,17 @@ def _recovery_target(bb, search: SearchParams, here: Point, now_s: float) -> tup
     return m.strongest(now_s, exclude=bb.get("weighted/recovered_cells"), farther_than_m=search.theta2_m, here=here)
 
 
-class MapRecoveryConditions(Condition):
+class MapRecoveryConditions(RecoveryConditions):
     """The Hybrid's sign of divergence (within theta_2 of the estimate while U_t > theta_1), and a map
     cell with detections, not yet gone back to, farther than theta_2."""
 
     READS = ("state/parameters", "weighted/map", "weighted/recovered_cells")
 
     def __init__(self, search: SearchParams, *, namespace: str) -> None:
-        super().__init__("Recovery Conditions? (map)", namespace=namespace)
-        self.search = search
+        super().__init__(search, namespace=namespace)
+        self.name = "Recovery Conditions? (map)"
 
-    def check(self) -> bool:
-        p: BeliefParameters = self.bb.get("state/parameters")
-        here = self.helm.position_m()
-        if moves.distance_m(here, p.estimate_m) >= self.search.theta2_m or p.uncertainty_m <= self.search.theta1_m:
-            return False
+    def has_target(self, here: Point) -> bool:
         return _recovery_target(self.bb, self.search, here, self.helm.time_s) is not None
 
 

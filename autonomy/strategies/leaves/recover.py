@@ -28,6 +28,10 @@ class RecoveryConditions(Condition):
         here = self.helm.position_m()
         if moves.distance_m(here, p.estimate_m) >= self.search.theta2_m or p.uncertainty_m <= self.search.theta1_m:
             return False
+        return self.has_target(here)
+
+    def has_target(self, here: Point) -> bool:
+        """A remembered detection not yet revisited lies farther than theta_2 from ``here``."""
         return best_contact(self.bb.get("state/memory"), self.bb.get("state/revisited"), here,
                             self.search.theta2_m) is not None
 
