@@ -37,7 +37,7 @@ import py_trees
 
 from autonomy.belief import metrics
 from autonomy.config import SearchParams, StrategyParams
-from autonomy.strategies import moves
+from autonomy.strategies import composites, moves
 from autonomy.strategies.branches import declaration_branch, plume_search_branch, reactive_branch
 from autonomy.strategies.contact import ContactFilter, ReadingMap
 from autonomy.strategies.hybrid import CrossflowVector
@@ -186,15 +186,15 @@ def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py
     def evaluate() -> EvaluatingContact:
         return EvaluatingContact(search, params, namespace=namespace)
 
-    recovery = py_trees.composites.Sequence("Memory Recovery (map)", memory=False, children=[
+    recovery = composites.Sequence("Memory Recovery (map)", memory=False, children=[
         MapRecoveryConditions(search, namespace=namespace), ReturnToMapContact(search, params, namespace=namespace)])
-    deliberative = py_trees.composites.Sequence("Deliberative", memory=False, children=[
+    deliberative = composites.Sequence("Deliberative", memory=False, children=[
         DeriveParameters(namespace=namespace),
-        py_trees.composites.Selector("Behaviour Selection", memory=False, children=[
+        composites.Selector("Behaviour Selection", memory=False, children=[
             declaration_branch(search, params, namespace, approach=True), recovery,
             WeightedVector(search, params, namespace=namespace)]),
     ])
-    return py_trees.composites.Selector("Weighted Fast-Cognitive", memory=False, children=[
+    return composites.Selector("Weighted Fast-Cognitive", memory=False, children=[
         plume_search_branch(search, params, namespace, evaluate=evaluate),
         reactive_branch("Weighted OSL", search, params, deliberative, on_onset=True, on_loss=True,
                         namespace=namespace, evaluate=evaluate,
