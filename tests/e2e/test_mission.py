@@ -91,7 +91,8 @@ def _closest_approach_m(xy: list[tuple[float, float]], s: catalog.Scenario) -> f
 # path, the fence and the in-process comparison, which Silkworm-Moth (no belief) exercises the same way.
 @pytest.mark.timeout(900)  # a mission at 10x (up to 3 min of wall time), its compile and its in-process twin
 @pytest.mark.parametrize(("scenario", "strategy", "seed", "in_process"),
-                         [("mondego", "silkworm", 1, True), ("s1", "hybrid", 2, False)])
+                         [("mondego", "silkworm", 1, True), ("s1", "hybrid", 2, False),
+                          ("s1", "policy:autonomy.strategies.policy:hybrid_switch", 2, False)])
 def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed, in_process):
     s = catalog.load_scenario(scenario)
     sitl = sitl_factory(scenario, seed)
