@@ -7,7 +7,9 @@ Prints, per (scenario, strategy), the success rate, mean travelled distance, sea
 ratio, decisions, switches and the outcomes (EpisodeSeed(OSL_SEED, k, run), k the scenario's place in s1,
 s2, s3, mondego, whichever are listed; OSL_SEED defaults to 0). Two worker processes (OSL_WORKERS to change);
 OSL_STRATEGY="contact_hold_s=2", OSL_SEARCH="likelihood=censored,sigma_m_gpm3=1" and
-OSL_PLUME="sinking_speed_mps=0.04" override strategy, search and plume parameters.
+OSL_PLUME="sinking_speed_mps=0.04" override strategy, search and plume parameters. OSL_MODE=dynamic flies the
+boat's hull and autopilot logic in-process (the SITL's physics), and OSL_SITL_SEEDS=1 makes run k the SITL
+mission of seed OSL_SEED + k (EpisodeSeed(OSL_SEED + k, 0, 0)), as `osl demo --missions` numbers them.
 """
 
 from __future__ import annotations
@@ -47,11 +49,14 @@ def _value(text: str) -> float | str:
 def one(job: tuple[str, int, str, int]) -> dict:
     name, index, strategy, run = job
     scenario = load_scenario(name)
-    scenario = replace(scenario, strategy=replace(scenario.strategy, **overrides("OSL_STRATEGY")),
-                       search=replace(scenario.search, **overrides("OSL_SEARCH")),
-                       plume=replace(scenario.plume, **overrides("OSL_PLUME")))
-    seed = EpisodeSeed(int(os.environ.get("OSL_SEED", "0")), index, run)
-    m = simulate(scenario, strategy, seed, "kinematic").measures
+    scenario = scenario.with_field(strategy=replace(scenario.strategy, **overrides("OSL_STRATEGY")),
+                                   search=replace(scenario.search, **overrides("OSL_SEARCH")))
+    scenario = replace(scenario, plume=replace(scenario.plume, **overrides("OSL_PLUME")))
+    if os.environ.get("OSL_SITL_SEEDS"):  # run k is the SITL mission `--seed k` (EpisodeSeed(k, 0, 0))
+        seed = EpisodeSeed(int(os.environ.get("OSL_SEED", "0")) + run, 0, 0)
+    else:
+        seed = EpisodeSeed(int(os.environ.get("OSL_SEED", "0")), index, run)
+    m = simulate(scenario, strategy, seed, os.environ.get("OSL_MODE", "kinematic")).measures
     return {"scenario": name, "strategy": strategy, "run": run, **{k: m[k] for k in KEYS}}
 
 

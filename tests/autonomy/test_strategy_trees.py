@@ -22,12 +22,12 @@ GEOMETRY = {"water_depth_m": 20.0, "sensor_depth_m": 0.0, "source_depth_m": 0.0}
 GAMMA = math.radians(PARAMS.crossflow_angle_deg)
 
 
-def craft(belief, centre, std, seed=0):
-    """Replace the belief's particles by a Gaussian cloud around ``centre`` (Q = 200 g/s, D = 0.05 m^2/s)."""
+def craft(belief, centre, std, seed=0, q_gps=200.0):
+    """Replace the belief's particles by a Gaussian cloud around ``centre`` (Q = ``q_gps``, D = 0.05 m^2/s)."""
     rng = np.random.default_rng(seed)
     n = SEARCH.n_particles
     belief.set_particles(np.column_stack([rng.normal(centre[0], std[0], n), rng.normal(centre[1], std[1], n),
-                                          np.full(n, 200.0), np.full(n, 0.05), np.full(n, 0.05)]))
+                                          np.full(n, q_gps), np.full(n, 0.05), np.full(n, 0.05)]))
 
 
 def setup_mission(strategy, start, centre=(100.0, 0.0), std=(6.0, 3.0), namespace="/osl"):  # U_t > theta_1
@@ -139,7 +139,9 @@ def test_declaration_flies_the_ellipse_without_preemption_then_declares():
     reading(mission, agent, sensor, 30.0)
     agent.teleport(*agent.goal)
     here = agent.position_m()
-    craft(belief, here, (0.8, 0.4))
+    # a faint source (0.05 g/s), which the ellipse's readings of 0 agree with, so the refined belief still
+    # meets the declaration condition after the ellipse (RefinedBeliefConverged)
+    craft(belief, here, (0.8, 0.4), q_gps=0.05)
     reading(mission, agent, sensor, math.nan, move_s=0.0)
     d = mission.record[-1]
     assert (d.behaviour, d.trigger) == (Behaviour.DECLARATION, Trigger.ARRIVAL)
