@@ -342,6 +342,26 @@ def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.G
         row[:] = row_new
 
 
+STRONG_SIGMAS = 3.0
+"""A reading of at least this many sigma_m is one that a particle predicting 0 there explains with a
+likelihood ratio below exp(-STRONG_SIGMAS^2 / 2) (1 %): the posterior has (almost) no mass on sources
+downflow of where it was taken, since the model's plume is 0 upflow of its source."""
+
+
+@njit(cache=True, error_model="numpy")
+def keep_upflow(theta: np.ndarray, parent: np.ndarray, old_xy: np.ndarray, cos_d: float, sin_d: float,
+                bound: float) -> None:
+    """Undo the kernel's move of every source ``theta[0:2]`` it took downflow of ``bound`` (its along-flow
+    coordinate above it): that copy keeps its parent's position ``old_xy[:, parent]``. The support of
+    the strong readings is the target's, so this is the Metropolis step of a symmetric move onto it
+    (accept inside, stay outside); the kernel's jitter forgets old readings, this keeps what the strong
+    ones ruled out (the upwind constraint of Li et al. 2011)."""
+    for m in range(theta.shape[1]):
+        if theta[0, m] * cos_d + theta[1, m] * sin_d > bound:
+            theta[0, m] = old_xy[0, parent[m]]
+            theta[1, m] = old_xy[1, parent[m]]
+
+
 class ParticleBelief:
     """The belief ``b_t`` over theta: ``search.n_particles`` weighted particles.
 
@@ -396,6 +416,7 @@ class ParticleBelief:
         self._state = np.array([0.0, float(n), float(n)])
         self._parent = np.empty(n, dtype=np.int64)
         self._theta_new = np.empty((5, n))
+        self._old_xy = np.empty((2, n))
         self._llh_new = np.empty(n)
         self._mean = np.empty(5)
         self._kernel_w = np.empty(n)
@@ -408,6 +429,10 @@ class ParticleBelief:
             view.flags.writeable = False
         self._update_args = (par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo, p.pack, p.thin_i, p.thick_i,
                              p.k32, p.scratch32, self._logw, self._w, self._llh, self._state)
+        self.upstream_bound_m = math.inf
+        """Along-flow coordinate (``x cos u_d + y sin u_d``) of the most upflow strong reading so far: the
+        model's plume is 0 upflow of its source, so every source downflow of it is ruled out
+        (:data:`STRONG_SIGMAS`); the regularisation kernel's copies are kept upflow of it."""
         self.n_updates = 0
         self.n_rejected = 0
         self.n_resamples = 0
@@ -512,6 +537,9 @@ class ParticleBelief:
             raise ValueError(f"update: agent position must be finite, got ({x_m!r}, {y_m!r})")
         self.n_seen_last = likelihood_update(x, y, z, *self._update_args)
         self.n_updates += 1
+        if z >= STRONG_SIGMAS * self.search.sigma_m_gpm3:
+            p = self._plume
+            self.upstream_bound_m = min(self.upstream_bound_m, x * p.cos_d + y * p.sin_d)
         state = self._state
         if state[S_SUM_W] * state[S_SUM_W] < self._ess_min * state[S_SUM_W2]:
             self._resample()
@@ -521,8 +549,14 @@ class ParticleBelief:
         self.kernel_beta = kernel_weights(self._logw, self._ess_min, self._kernel_w)
         weighted_moments(self._theta, self._kernel_w, self._mean, self._cov)
         factor = kernel_factor(self._cov, self._bandwidth)
+        bounded = math.isfinite(self.upstream_bound_m)
+        if bounded:
+            self._old_xy[:] = self._theta[:2]
         resample(self._theta, self._llh, self._w, self._rng, self._shrink, self._mean, factor, self._bounds,
                  self._parent, self._theta_new, self._llh_new)
+        if bounded:
+            p = self._plume
+            keep_upflow(self._theta, self._parent, self._old_xy, p.cos_d, p.sin_d, self.upstream_bound_m)
         self._plume.set_particles(self._theta)
         self._logw[:] = 0.0
         self._w[:] = 1.0

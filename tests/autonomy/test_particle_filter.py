@@ -13,6 +13,8 @@ from autonomy.belief import ParticleBelief, concentration, concentration_referen
 from autonomy.belief.gaussian_plume import PlumeKernel
 from autonomy.belief.particle_filter import (
     DENSE_FRACTION,
+    STRONG_SIGMAS,
+    keep_upflow,
     kernel_factor,
     kernel_weights,
     optimal_bandwidth,
@@ -148,6 +150,36 @@ def test_liu_west_shrinkage_keeps_the_clouds_mean_and_covariance():
     sd = np.sqrt(np.diag(cov))
     assert np.all(np.abs(theta.mean(axis=1) - mean) < 0.05 * sd)
     assert np.all(np.abs(np.cov(theta) - cov) < 0.05 * np.outer(sd, sd))
+
+
+@pytest.mark.parametrize("direction", [math.pi, 0.3, -2.0])
+def test_keep_upflow_matches_numpy_reference(direction):
+    rng = np.random.default_rng(11)
+    n = 2000
+    old_xy = np.vstack([rng.uniform(50, 200, n), rng.uniform(-15, 15, n)])
+    parent = rng.integers(0, n, n)
+    theta = np.vstack([old_xy[:, parent] + rng.normal(0.0, 5.0, (2, n)), rng.uniform(1, 900, (3, n))])
+    u = np.array([math.cos(direction), math.sin(direction)])
+    bound = float(np.median(u @ theta[:2]))
+    expected = theta.copy()
+    moved_out = u @ theta[:2] > bound
+    expected[:2, moved_out] = old_xy[:, parent[moved_out]]
+    keep_upflow(theta, parent, old_xy, u[0], u[1], bound)
+    np.testing.assert_array_equal(theta, expected)
+
+
+def test_a_strong_reading_keeps_every_resampled_source_upflow_of_it():
+    """A reading of 3 sigma_m or more rules out (likelihood ratio < 1 %) every source downflow of it: the
+    kernel's copies, which forget the old readings, are kept upflow of the most upflow such reading;
+    weaker readings set no bound."""
+    b = ParticleBelief(SEARCH, rng=np.random.default_rng(4), **GEO)  # flow towards -x: upflow is +x
+    b.update(120.0, 0.0, 0.9 * STRONG_SIGMAS * SEARCH.sigma_m_gpm3)
+    assert b.upstream_bound_m == math.inf
+    b.update(120.0, 0.0, STRONG_SIGMAS * SEARCH.sigma_m_gpm3)
+    b.update(100.0, 0.0, 2 * STRONG_SIGMAS * SEARCH.sigma_m_gpm3)  # downflow of the first: not tighter
+    assert b.upstream_bound_m == pytest.approx(-120.0)
+    b._resample()
+    assert np.all(b.particles[:, 0] >= 120.0 - 1e-9)
 
 
 def test_a_sharp_likelihood_does_not_collapse_the_cloud_to_a_point():

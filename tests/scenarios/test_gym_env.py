@@ -21,7 +21,8 @@ from tests.support.policies import untimed
 def test_every_catalog_scenario_is_registered_at_both_levels_following_its_version():
     for s in catalog.list_scenarios():
         assert env_id(s) in ENV_IDS and env_id(s, "motion") in ENV_IDS
-    assert "osl/S3-v1" in ENV_IDS and "osl/S3Motion-v1" in ENV_IDS
+    v3 = catalog.load_scenario("s3").version
+    assert f"osl/S3-v{v3}" in ENV_IDS and f"osl/S3Motion-v{v3}" in ENV_IDS
     assert f"osl/Mondego-v{catalog.load_scenario('mondego').version}" in ENV_IDS
 
 
@@ -172,7 +173,7 @@ def test_an_episode_that_ends_before_its_first_decision(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", ["sync", "async"])
 def test_vector_envs_run(mode):
-    envs = gym.make_vec("osl/S1-v1", num_envs=2, vectorization_mode=mode)
+    envs = gym.make_vec(f"osl/S1-v{catalog.load_scenario('s1').version}", num_envs=2, vectorization_mode=mode)
     try:
         obs, infos = envs.reset(seed=[0, 1])
         assert obs["estimate_m"].shape == (2, 2)
