@@ -36,7 +36,10 @@ than the resampling threshold (in the extreme, one particle with all the weight 
 covariance is taken with the weights tempered, ``w^beta``, until they count that many
 (:func:`kernel_weights`). The jitter is as wide as the belief itself, whatever the
 scenario's likelihood: no fixed floor, and a cloud that the readings narrow keeps a proportionate
-spread instead of collapsing onto copies of one particle.
+spread instead of collapsing onto copies of one particle. The jitter forgets old readings, so the strong
+ones are remembered as a bound: a reading of ``STRONG_SIGMAS`` sigma_m or more rules out every source
+downflow of it (the model's plume is 0 upflow of its source), and a kernel move across the most upflow
+such bound is undone (:func:`keep_upflow`).
 
 All randomness comes from the numpy ``Generator`` given at construction (numba draws from it
 inside the kernels with numpy's own stream), so a run is reproducible bit for bit. Readings that
