@@ -141,9 +141,11 @@ class Episode:
         return Outcome(self.measures["outcome"])
 
     def record(self) -> dict[str, Any]:
-        """The campaign record: measures, trajectory and detections as plain lists."""
+        """The campaign record: measures, trajectory and detections as plain lists, and the decisions
+        (exact: ``osl replay`` compares a replay with them)."""
         return {**self.measures, "trajectory": np.round(self.trajectory, 2).tolist(),
-                "detections": np.round(self.detections[:MAX_DETECTIONS_KEPT], 3).tolist()}
+                "detections": np.round(self.detections[:MAX_DETECTIONS_KEPT], 3).tolist(),
+                "decision_log": [d.row() for d in self.mission.record]}
 
 
 def _start_ticks(start_s: float, rate_hz: float) -> int:
