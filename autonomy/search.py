@@ -6,10 +6,14 @@ world stepped one sensor period per tick, the mission clock its sim time) and th
 ``wait``, the caller's way of letting the mission clock reach the next tick (stepping the world, or
 waiting on the link), and what it may report instead (the link lost, the operator's stop).
 
-Each tick: follow the exclusion route (:meth:`RoutedVehicle.follow`), tick the tree, log the
-position and the newest sample on the mission clock (time since the search started), and apply the
-end-of-search rule (:func:`end_of_search`). At the end the boat holds, and the paper's measures are
-derived from the log and the decision record (:func:`autonomy.measures.measures`).
+Each tick: take every reading the probe port has received since the last tick and read the
+vehicle's clock and position, once (:class:`autonomy.tick_inputs.TickView`: the tree sees those
+values for the whole tick, and they are recorded for ``osl replay``), follow the exclusion route
+(:meth:`RoutedVehicle.follow`), tick the tree (its Sensing updates the belief with every reading, at
+the position where it arrived), log the tick's position and every reading on the mission clock (time
+since the search started), and apply the end-of-search rule (:func:`end_of_search`). At the end the
+boat holds, and the paper's measures are derived from the log and the decision record
+(:func:`autonomy.measures.measures`).
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from autonomy.mission_log import MissionLog
 from autonomy.ports import ConductivitySensor, Point, Sample, Vehicle
 from autonomy.routing import RoutedVehicle
 from autonomy.strategies.mission import NAMESPACE, Mission, MissionStatus
+from autonomy.tick_inputs import TickInputs, TickView
 
 
 class Outcome(enum.StrEnum):
@@ -68,6 +73,7 @@ class SearchResult:
     belief: Any
     zone: ExclusionZone | None
     routed: RoutedVehicle
+    inputs: TickInputs  # what the tree saw at each tick, for a replay (autonomy.replay)
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -89,26 +95,27 @@ class Search:
                  strategy_params: StrategyParams, belief: Any, *, zone: ExclusionZone | None, tick_period_s: float,
                  caps: Caps, truth: Truth | None = None, trajectory_period_s: float = 1.0,
                  on_tick: Callable[[MissionLog, Mission], None] | None = None, namespace: str = NAMESPACE,
-                 policy: Callable[[Any], Any] | None = None) -> None:
-        self.vehicle, self.sensor, self.belief = vehicle, sensor, belief
+                 policy: Callable[[Any], Any] | None = None, inputs: TickInputs | None = None) -> None:
+        self.belief = belief
         self.caps, self.truth, self.on_tick = caps, truth, on_tick
         self.tick_period_s = tick_period_s
-        self.routed = RoutedVehicle(vehicle, zone)
-        self.inbox = Inbox(sensor)
-        self.mission = Mission(strategy, self.routed, self.inbox, belief, search, strategy_params, cpu_clock=cpu_clock,
+        self.inputs = TickInputs() if inputs is None else inputs  # appended to: what the tree saw, tick by tick
+        self.view = TickView(vehicle, sensor, self.inputs)  # what the tree sees: read once per tick
+        self.routed = RoutedVehicle(self.view, zone)
+        self.mission = Mission(strategy, self.routed, self.view, belief, search, strategy_params, cpu_clock=cpu_clock,
                                namespace=namespace, policy=policy)
         self.log = MissionLog(search.tau_d_gpm3, trajectory_period_s)
-        self.start_s = vehicle.time_s
+        self.start_s = self.view.time_s
         self.next_tick_s = self.start_s + tick_period_s
-        self.log.observe(0.0, *vehicle.position_m())
+        self.log.observe(0.0, *self.view.position_m())
 
     def tick(self) -> Outcome | None:
-        """One tick: follow the route, tick the tree, log, apply the end-of-search rule."""
+        """One tick: read the ports, follow the route, tick the tree, log, apply the end-of-search rule."""
         self.next_tick_s += self.tick_period_s
-        fresh = self.inbox.pull()
+        fresh = self.view.refresh()
         self.routed.follow()
         status = self.mission.tick()
-        v = self.vehicle
+        v = self.view
         self.log.observe(v.time_s - self.start_s, *v.position_m(), [_on_mission_clock(s, self.start_s) for s in fresh])
         if self.on_tick is not None:
             self.on_tick(self.log, self.mission)
@@ -124,7 +131,8 @@ class Search:
                           uncertainty_m=uncertainty, source_xy=None if self.truth is None else self.truth.source_xy)
         if hold_error:
             result["hold_error"] = hold_error
-        return SearchResult(outcome, result, self.log, self.mission, self.belief, self.routed.zone, self.routed)
+        return SearchResult(outcome, result, self.log, self.mission, self.belief, self.routed.zone, self.routed,
+                            self.inputs)
 
 
 def run_search(vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, search: SearchParams,
@@ -147,30 +155,6 @@ def run_search(vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, sear
         _stop(run.mission, run.routed)
         raise
     return run.finish(outcome)
-
-
-class Inbox:
-    """The sensor port the tree reads: the readings the runner pulled from the probe port at the start
-    of the tick (and logged), kept until the tree's Sensing takes them, so that the tree and the log
-    see the same readings; ``latest`` is the port's own newest reading, so that a tick that runs long
-    (a first-time compile, a loaded processor) does not read as a silent probe."""
-
-    def __init__(self, sensor: ConductivitySensor) -> None:
-        self.sensor = sensor
-        self._queue: list[Sample] = []
-
-    def pull(self) -> list[Sample]:
-        """Take what the port has; returns it (for the log)."""
-        fresh = self.sensor.drain()
-        self._queue.extend(fresh)
-        return fresh
-
-    def drain(self) -> list[Sample]:
-        taken, self._queue = self._queue, []
-        return taken
-
-    def latest(self) -> Sample | None:
-        return self.sensor.latest()
 
 
 def _on_mission_clock(sample: Sample, start_s: float) -> Sample:

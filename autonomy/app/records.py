@@ -1,9 +1,10 @@
 """What a mission leaves behind: the measures, the logs and the pictures, and its Table 3 lines.
 
 The logs are written as the search goes (:class:`MissionRecorder`, the runner's ``on_tick``): every
-row of ``trajectory.csv``, ``samples.csv`` and ``decisions.jsonl`` is appended and flushed on the
-tick that made it, so a killed process leaves readable files; ``measures.json`` is written on every
-way out (:func:`write_measures`), with the outcome and its reason.
+row of ``trajectory.csv``, ``samples.csv``, ``decisions.jsonl`` and ``ticks.jsonl`` (the tree's inputs,
+for ``osl replay``: :mod:`autonomy.tick_inputs`) is appended and flushed on the tick that made it, so
+a killed process leaves readable files; ``measures.json`` is written on every way out
+(:func:`write_measures`), with the outcome and its reason.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 from autonomy.field import FieldConfig
 from autonomy.measures import MEASURES, TABLE3
 from autonomy.search import SearchResult
+from autonomy.tick_inputs import TICKS_FILE, TickInputs
 
 PLOT_MARGIN_M = 5.0
 
@@ -26,19 +28,26 @@ _TRAJECTORY_ROW, _SAMPLE_ROW = "{:.3f},{:.3f},{:.3f}\n", "{:.4f},{:.4f},{:.4f},{
 
 
 class MissionRecorder:
-    """Appends the search's records to ``log_dir`` as they happen: call it as the runner's ``on_tick``
+    """Appends the search's records to ``log_dir`` as they happen: give the search its :attr:`inputs`
+    (``Search(..., inputs=recorder.inputs)``), call it as the runner's ``on_tick``
     (``recorder(log, mission)``), and :meth:`finish` with the result (the last position, and what the
     last tick added)."""
 
     def __init__(self, log_dir: Path) -> None:
         log_dir.mkdir(parents=True, exist_ok=True)
+        self.inputs = TickInputs()
         self._trajectory = _open(log_dir / "trajectory.csv", TRAJECTORY_HEADER)
         self._samples = _open(log_dir / "samples.csv", SAMPLES_HEADER)
         self._decisions = _open(log_dir / "decisions.jsonl", None)
-        self._written = [0, 0, 0]  # trajectory rows, samples, decisions
+        self._ticks = _open(log_dir / TICKS_FILE, None)
+        self._files = (self._trajectory, self._samples, self._decisions, self._ticks)
+        self._written = [0, 0, 0, 0]  # trajectory rows, samples, decisions, ticks
         self._last_row: tuple | None = None
 
     def __call__(self, log, mission) -> None:
+        self._append(log, mission, self.inputs)
+
+    def _append(self, log, mission, inputs: TickInputs) -> None:
         rows = log.trajectory_since(self._written[0])
         for row in rows:
             self._trajectory.write(_TRAJECTORY_ROW.format(*row))
@@ -49,25 +58,23 @@ class MissionRecorder:
             self._samples.write(_SAMPLE_ROW.format(*row))
         decisions = mission.record[self._written[2]:]
         for d in decisions:
-            self._decisions.write(json.dumps({
-                "index": d.index, "time_s": d.time_s, "position_m": d.position_m, "behaviour": str(d.behaviour),
-                "trigger": str(d.trigger), "waypoints_m": d.waypoints_m,
-                "concentration_gpm3": d.concentration_gpm3}) + "\n")
+            self._decisions.write(json.dumps(d.row()) + "\n")
+        ticks = inputs.write(self._ticks, self._written[3])
         self._written = [self._written[0] + len(rows), self._written[1] + len(samples),
-                         self._written[2] + len(decisions)]
-        for f in (self._trajectory, self._samples, self._decisions):
+                         self._written[2] + len(decisions), self._written[3] + ticks]
+        for f in self._files:
             f.flush()
 
     def finish(self, result: SearchResult) -> None:
         """Write what is left (the last position, the last tick's rows) and close the files."""
-        self(result.log, result.mission)
+        self._append(result.log, result.mission, result.inputs)
         traj = result.log.trajectory
         if traj.size and (self._last_row is None or tuple(traj[-1]) != tuple(self._last_row)):
             self._trajectory.write(_TRAJECTORY_ROW.format(*traj[-1]))
         self.close()
 
     def close(self) -> None:
-        for f in (self._trajectory, self._samples, self._decisions):
+        for f in self._files:
             f.close()
 
 

@@ -21,7 +21,7 @@ from scenarios.sitl_app import SitlProcess
 from sitl.transports import free_port
 
 SPEED = 10.0
-MISSION_FILES = ("measures.json", "trajectory.csv", "samples.csv", "decisions.jsonl")
+MISSION_FILES = ("measures.json", "trajectory.csv", "samples.csv", "decisions.jsonl", "ticks.jsonl", "replay.json")
 
 FAULTS: dict[str, list[str]] = {
     "none": [],

@@ -19,8 +19,9 @@ class Sensing(OslBehaviour):
     ``drain``) and, if there is a belief, updates it with each at the position where it arrived (the
     agent's position now, if the sample carries none); the newest is the state's sample. Each sample
     is consumed once, however many Sensing nodes the tree holds. FAILURE when no new sample has come
-    for ``sensor_timeout_s`` of mission time (the port's ``latest`` counts: a reading that arrived while
-    the tick ran is taken on the next one, but it has come)."""
+    for ``sensor_timeout_s`` of mission time (in a search the clock stands still for the tick and the
+    readings are taken with it, :class:`autonomy.tick_inputs.TickView`, so a tick that runs long does
+    not make the probe look silent)."""
 
     READS = ("state/started_s",)
     WRITES = ("state/sample", "state/failure")
@@ -46,9 +47,7 @@ class Sensing(OslBehaviour):
                 self.belief.update(x, y, sample.concentration_gpm3)
             self.bb.set("state/sample", sample)
             last = sample
-        newest = self.sensor.latest()  # the port's newest: it may have come while this tick ran
-        times = [s.time_s for s in (last, newest) if s is not None]
-        since = max(times) if times else self.bb.get("state/started_s")
+        since = last.time_s if last is not None else self.bb.get("state/started_s")
         if now - since > self.timeout_s:
             self.bb.set("state/failure", f"no new conductivity sample for {now - since:.1f} s "
                                          f"(sensor_timeout_s = {self.timeout_s:g})")
@@ -93,18 +92,20 @@ class EvaluatingOdourState(OslBehaviour):
         detected = c >= self.tau_d
         if detected:
             self.bb.get("state/memory").append(Contact(sample.time_s, self.helm.position_m(), c))
-            if not self.bb.get("state/contact"):
-                self.bb.set("state/onsets", self.bb.get("state/onsets") + 1)
             self.bb.set("state/plume_found", True)
             self.bb.set("state/last_detection_s", sample.time_s)
-            contact = True
-        else:
-            contact = sample.time_s - self.bb.get("state/last_detection_s") < self.hold_s
+        contact = self.in_contact(sample, detected)
+        if contact and not self.bb.get("state/contact"):
+            self.bb.set("state/onsets", self.bb.get("state/onsets") + 1)
         self.bb.set("state/detected", detected)
         self.bb.set("state/contact", contact)
         self.bb.set("state/concentration_gpm3", c)
         self.feedback_message = "detecting" if detected else ("in contact" if contact else "no detection")
         return Status.SUCCESS
+
+    def in_contact(self, sample: Sample, detected: bool) -> bool:
+        """The contact state after a valid reading: a detection, or one within the hold."""
+        return detected or sample.time_s - self.bb.get("state/last_detection_s") < self.hold_s
 
 
 class PlumeNotFound(Condition):
