@@ -86,18 +86,24 @@ def platform_from_exclusion(config: FieldConfig, exclusion: tuple[float, float, 
 
 
 def warm_up(config: FieldConfig) -> float:
-    """Load (or, on a fresh install, compile) the belief's numba kernels before the search, so that
-    no compile time lands in the paper's computation time; returns the processor seconds it took."""
+    """Load (or, on a fresh install, compile) every numba kernel the belief-based strategies call before
+    the search, so that no compile time lands in the paper's computation time: the belief's update,
+    resampling (forced: whether two readings bring the ESS below the threshold depends on the site's
+    prior) and metrics, and Infotaxis' expected entropy on the belief's read-only views. Returns the
+    processor seconds it took. ``tests/autonomy/test_warm_up.py`` checks that a search compiles nothing."""
     import numpy as np
 
     t0 = time.process_time()
     belief = config.make_belief(np.random.default_rng(0))
     from autonomy.belief import summary
+    from autonomy.strategies.infotaxis import candidate_entropies
 
     x, y = config.search.prior_x_m[0], 0.0
     for c in (0.0, 10.0 * config.search.tau_d_gpm3):
         belief.update(x, y, c)
+    belief.force_resample()
     summary(belief, x, y)
+    candidate_entropies(belief, [(x, y)], config.search, config.strategy)
     return time.process_time() - t0
 
 

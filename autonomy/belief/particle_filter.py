@@ -514,10 +514,12 @@ class ParticleBelief:
         self.n_updates += 1
         state = self._state
         if state[S_SUM_W] * state[S_SUM_W] < self._ess_min * state[S_SUM_W2]:
-            self._resample()
+            self.force_resample()
         return True
 
-    def _resample(self) -> None:
+    def force_resample(self) -> None:
+        """Resample the cloud now (:meth:`update` does when the ESS falls below the threshold); the
+        mission's warm-up uses it to load the resampling kernels before the search."""
         self.kernel_beta = kernel_weights(self._logw, self._ess_min, self._kernel_w)
         weighted_moments(self._theta, self._kernel_w, self._mean, self._cov)
         factor = kernel_factor(self._cov, self._bandwidth)

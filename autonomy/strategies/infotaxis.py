@@ -91,6 +91,20 @@ def entropy(weights: np.ndarray, cells: np.ndarray, n_cells: int) -> float:
     return float(-(mass * np.log(mass)).sum())
 
 
+def candidate_entropies(belief, points: list[moves.Point], search: SearchParams, params: StrategyParams
+                        ) -> tuple[list[float], float]:
+    """The expected entropy after a reading at each of ``points``, and the entropy now (nats)."""
+    particles, weights = belief.particles, belief.weights
+    cells, n_cells = source_cells(particles[:, :2], params.infotaxis_cell_m)
+    edges = outcome_edges(search, params.infotaxis_outcomes)
+    values = []
+    for x, y in points:
+        found = np.hypot(particles[:, 0] - x, particles[:, 1] - y) < search.theta2_m
+        values.append(expected_entropy(belief.predict(x, y, particles), weights, found, cells, n_cells, edges,
+                                       search.sigma_m_gpm3))
+    return values, entropy(weights, cells, n_cells)
+
+
 class InfotaxisStep(Decide):
     """The candidate move minimising the expected entropy."""
 
@@ -99,7 +113,6 @@ class InfotaxisStep(Decide):
 
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
         super().__init__("Infotaxis Step", search, params, namespace=namespace)
-        self.edges = outcome_edges(search, params.infotaxis_outcomes)
 
     def candidates(self, here: moves.Point) -> list[moves.Point]:
         """``infotaxis_directions`` steps of ``infotaxis_step_m``, the first upflow, and the estimated
@@ -114,19 +127,12 @@ class InfotaxisStep(Decide):
         return points
 
     def decide(self) -> Move:
-        b = self.belief
-        particles, weights = b.particles, b.weights
-        cells, n_cells = source_cells(particles[:, :2], self.params.infotaxis_cell_m)
         here = self.helm.position_m()
-        values = []
         points = self.candidates(here)
-        for x, y in points:
-            found = np.hypot(particles[:, 0] - x, particles[:, 1] - y) < self.search.theta2_m
-            values.append(expected_entropy(b.predict(x, y, particles), weights, found, cells, n_cells, self.edges,
-                                           self.search.sigma_m_gpm3))
+        values, now = candidate_entropies(self.belief, points, self.search, self.params)
         best = int(np.argmin(values))
         goal = points[best]
-        return Move((goal,), {"expected_entropy_nats": values[best], "entropy_nats": entropy(weights, cells, n_cells),
+        return Move((goal,), {"expected_entropy_nats": values[best], "entropy_nats": now,
                               "candidate": best, "length_m": moves.distance_m(here, goal),
                               "angle_rad": math.atan2(goal[1] - here[1], goal[0] - here[0])})
 
