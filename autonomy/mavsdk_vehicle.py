@@ -210,6 +210,13 @@ class MavsdkVehicle:
             return self._high_s
 
     @property
+    def clock_zero_s(self) -> float | None:
+        """The autopilot's own time (``time_boot_ms``, s) at mission time 0: mission time + this is the
+        autopilot's log time (the SITL's sim time). None before connect."""
+        with self._lock:
+            return None if self._t0_ms is None else self._t0_ms / 1000.0
+
+    @property
     def silence_s(self) -> float:
         """Mission seconds since the autopilot's clock was last heard (0 before connect)."""
         with self._lock:

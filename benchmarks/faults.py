@@ -5,11 +5,13 @@ Each mission is ``osl mission`` against ``osl sitl`` with the SITL's fault optio
 scheduled at sim time T falls T - ~5 s into the search). Per fault: missions, successes, aborts
 (the mission ended on an error or a lost link, or its process failed), missions whose search
 resumed after an outage, entries into the exclusion circle (the SITL's ``truth.csv``), missions with
-a missing file, and the readings the probe port received against those the records kept.
+a missing file, and the readings the SITL's probe sent during the search (its ``probe.csv``) against
+the rows of the mission's ``samples.csv``, with the missions whose samples are not those readings,
+value for value (give or take one at each end of the search: ``tests.support.fault_mission.check_readings``).
 
 Targets (10 seeds each): with 20 % loss at least as many successes as without loss on the same seeds
 minus one, 0 aborts; with a 5 s outage every mission finishes with the search resumed; 0 entries
-into the exclusion circle; 0 missions with a missing file; readings kept = readings received.
+into the exclusion circle; 0 missions with a missing file; readings kept = readings sent (0 unmatched).
 
 Run: python -m benchmarks.faults [--seeds 10] [--faults none,loss20,outage5] [--cap-s 1800] [--out DIR]
 (each mission takes up to cap/10 s of wall time plus ~30 s to start: run it with nohup.)
@@ -32,7 +34,7 @@ FINISHED = ("time_cap", "distance_cap", "reached_exclusion", "passed_over", "dec
 def summarise(runs: list) -> dict:
     scenario = catalog.load_scenario("mondego")
     row = {"missions": len(runs), "success": 0, "aborts": 0, "resumed": 0, "exclusion_entries": 0,
-           "missing_files": 0, "received": 0, "kept": 0, "outcomes": {}}
+           "missing_files": 0, "sent": 0, "kept": 0, "unmatched": 0, "outcomes": {}}
     for r in runs:
         m = r.measures
         outcome = m.get("outcome", "none")
@@ -43,12 +45,13 @@ def summarise(runs: list) -> dict:
         row["missing_files"] += bool(r.missing_files)
         try:
             row["exclusion_entries"] += r.closest_to_exclusion_m(scenario) <= 0.0
-            received, kept = r.readings_accounted()
+            check = r.readings_check()
         except (OSError, KeyError, ValueError):
-            row["missing_files"] += not r.missing_files  # truth.csv or samples.csv unreadable
+            row["missing_files"] += not r.missing_files  # truth.csv, probe.csv or samples.csv unreadable
             continue
-        row["received"] += received
-        row["kept"] += kept
+        row["sent"] += check.sent
+        row["kept"] += check.kept
+        row["unmatched"] += not check.ok
     return row
 
 
@@ -63,10 +66,12 @@ def verdicts(rows: dict[str, dict]) -> list[tuple[str, bool | None]]:
                     f"{outage['resumed']} resumed", outage["aborts"] == 0 and outage["resumed"] == outage["missions"]))
     entries = sum(r["exclusion_entries"] for r in rows.values())
     missing = sum(r["missing_files"] for r in rows.values())
-    received, kept = sum(r["received"] for r in rows.values()), sum(r["kept"] for r in rows.values())
+    sent, kept = sum(r["sent"] for r in rows.values()), sum(r["kept"] for r in rows.values())
+    unmatched = sum(r["unmatched"] for r in rows.values())
     out.append((f"{entries} entries into the exclusion circle", entries == 0))
     out.append((f"{missing} missions with a missing file", missing == 0))
-    out.append((f"readings kept {kept} = received {received}", kept == received))
+    out.append((f"readings kept {kept} of {sent} sent during the searches, {unmatched} missions unmatched",
+                unmatched == 0))
     return out
 
 
@@ -97,11 +102,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n{args.seeds} seeds, cap {args.cap_s:g} s, faults from sim {args.fault_at_s:g} s, "
           f"{time.monotonic() - t0:.0f} s wall; files in {root}\n")
     print("| fault | missions | success | aborts | resumed | exclusion entries | missing files | "
-          "readings kept / received | outcomes |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "readings kept / sent | unmatched | outcomes |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for fault, r in rows.items():
         print(f"| {fault} | {r['missions']} | {r['success']} | {r['aborts']} | {r['resumed']} | "
-              f"{r['exclusion_entries']} | {r['missing_files']} | {r['kept']} / {r['received']} | "
+              f"{r['exclusion_entries']} | {r['missing_files']} | {r['kept']} / {r['sent']} | {r['unmatched']} | "
               f"{json.dumps(r['outcomes'])} |")
     print()
     results = verdicts(rows)

@@ -40,7 +40,7 @@ from sitl.faults import FaultInjector, Faults
 from sitl.faulty_link import FaultyLink
 from sitl.geo import LocalFrame
 from sitl.mavlink import Px4Frontend, TlogWriter
-from sitl.serial_ports import SensorBoard, open_sensor_port
+from sitl.serial_ports import ProbeLog, SensorBoard, open_sensor_port
 from sitl.server import SitlServer
 from sitl.transports import open_link
 
@@ -85,7 +85,8 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
                 if scenario.sensor.resolution_uScm > 0 else 2
             read = injector.stuck_reading(probe.read) if injector is not None else probe.read
             ezo = EzoEc(read, default_interval_s=1.0 / scenario.field.probe.rate_hz, decimals=decimals)
-            sensor = SensorBoard(open_sensor_port(sensor_out), ezo, injector)
+            probe_log = ProbeLog(Path(log_dir) / "probe.csv") if log_dir is not None else None
+            sensor = SensorBoard(open_sensor_port(sensor_out), ezo, injector, probe_log)
     except OSError:
         for link in frontend.links:
             link.transport.close()
@@ -246,7 +247,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="where the EZO-EC probe talks (default tcp://127.0.0.1:5760)")
     p.add_argument("--bind", metavar="HOST", help="local address of the udpout links' sockets (default "
                    "127.0.0.1 for loopback peers, else 0.0.0.0; containers: 0.0.0.0)")
-    p.add_argument("--log", metavar="DIR", help="write sitl.tlog, truth.csv, events.csv and meta.json here")
+    p.add_argument("--log", metavar="DIR", help="write sitl.tlog, truth.csv, events.csv, probe.csv (every probe "
+                   "reading) and meta.json here")
     p.add_argument("--duration", type=float, metavar="SIM_S", help="stop after this much sim time")
     p.add_argument("--no-scenario-fence", action="store_true",
                    help="do not preload the scenario's exclusion circle as a geofence")

@@ -16,12 +16,17 @@ nobody listening).
 from __future__ import annotations
 
 import contextlib
+import csv
 import errno
 import fcntl
 import os
 import struct
 import termios
+import time
 import tty
+from collections.abc import Callable
+from pathlib import Path
+from typing import TextIO
 from urllib.parse import urlparse
 
 from sitl.ezo import EzoEc
@@ -103,6 +108,30 @@ def open_sensor_port(spec: str) -> PtyPort | TcpPort:
     raise ValueError(f"sensor output must be 'pty' or 'tcp://host:port', got {spec!r}")
 
 
+PROBE_COLUMNS = ("time_s", "wall_unix_s", "value_uScm", "sent", "fault")
+
+
+class ProbeLog:
+    """Every reading the sensor board emits, as CSV (``probe.csv``), one row per reading, flushed as it
+    is written: the sim time, the wall clock (Unix s), the value as the line carried it, whether it
+    went out as a reading (1) or a fault dropped it (0: silent, disconnect) or garbled it (0: garbage),
+    and the probe fault in force ("" for none; "stuck": sent, with the frozen value)."""
+
+    def __init__(self, path: str | Path, wall: Callable[[], float] = time.time) -> None:
+        self._file: TextIO = Path(path).open("w", newline="")
+        self._rows = csv.writer(self._file)
+        self._wall = wall
+        self._rows.writerow(PROBE_COLUMNS)
+        self._file.flush()
+
+    def row(self, time_s: float, value: str, sent: bool, fault: str | None) -> None:
+        self._rows.writerow((f"{time_s:.3f}", f"{self._wall():.3f}", value, int(sent), fault or ""))
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
 class SensorBoard:
     """The boat's sensor board: an EZO-EC protocol engine behind a byte transport.
 
@@ -112,12 +141,15 @@ class SensorBoard:
     line it sends is replaced by random bytes of the same length), "disconnect" (TCP clients
     are dropped and new ones closed at once; on a pty: silent); "stuck" freezes the value in
     the reading function (``FaultInjector.stuck_reading``). ``readings_sent`` counts the
-    readings that went out as readings (what a client could have received)."""
+    readings that went out as readings (what a client could have received); ``log`` (a
+    :class:`ProbeLog`) records every reading the device emitted and what became of it."""
 
-    def __init__(self, port: PtyPort | TcpPort, device: EzoEc, faults: FaultInjector | None = None) -> None:
+    def __init__(self, port: PtyPort | TcpPort, device: EzoEc, faults: FaultInjector | None = None,
+                 log: ProbeLog | None = None) -> None:
         self.port = port
         self.device = device
         self.faults = faults
+        self.log = log
         self._garbage_rng = faults.generator("probe/garbage") if faults is not None else None
         self.readings_sent = 0
 
@@ -134,36 +166,47 @@ class SensorBoard:
             self.port.disconnect()  # also a client that connected just now
             return
         if data and mode not in ("silent", "disconnect"):
-            self._write(self.device.feed(data, time_s))
+            self._send(self.device.feed(data, time_s), time_s, mode)
 
     def poll(self, time_s: float) -> None:
         out = self.device.poll(time_s)  # the device keeps its schedule whatever happens to the line
         mode = self._mode()
         if mode == "disconnect" and isinstance(self.port, TcpPort) and self.port.clients:
             self.port.disconnect()
-        if mode in ("silent", "disconnect"):
-            return
         if out:
-            self._write(out)
-        elif isinstance(self.port, TcpPort):
+            self._send(out, time_s, mode)
+        elif isinstance(self.port, TcpPort) and mode not in ("silent", "disconnect"):
             self.port.flush()  # what a slow client could not take yet
 
-    def _write(self, data: bytes) -> None:
+    def _send(self, data: bytes, time_s: float, mode: str | None) -> None:
+        """What the device says, through the probe fault in force (``mode``), to the port and the log."""
         if not data:
             return
-        if self._mode() == "garbage":
-            data = b"".join(garbage_line(self._garbage_rng, len(line) + 1) for line in data.split(b"\r")[:-1])
+        lines = data.split(b"\r")[:-1]
+        values = [v for v in map(_reading_value, lines) if v is not None]
+        sent = mode in (None, "stuck")
+        if self.log is not None:
+            for value in values:
+                self.log.row(time_s, value, sent, mode)
+        if mode in ("silent", "disconnect"):
+            return
+        if mode == "garbage":
+            data = b"".join(garbage_line(self._garbage_rng, len(line) + 1) for line in lines)
         else:
-            self.readings_sent += sum(_is_reading(line) for line in data.split(b"\r"))
+            self.readings_sent += len(values)
         self.port.write(data)
 
     def close(self) -> None:
         self.port.close()
+        if self.log is not None:
+            self.log.close()
 
 
-def _is_reading(line: bytes) -> bool:
+def _reading_value(line: bytes) -> str | None:
+    """The EC field of a reading line, as sent; None for any other line."""
+    first = line.split(b",")[0]
     try:
-        float(line.split(b",")[0])
+        float(first)
     except ValueError:
-        return False
-    return True
+        return None
+    return first.decode("ascii")

@@ -1,7 +1,8 @@
 """The fault matrix (issue 14): ``osl mission`` against ``osl sitl`` on mondego at 10x with the SITL's
 fault injection, separate processes on 127.0.0.1. Each case checks the outcome it should have, that
 the hull never entered the exclusion circle (the SITL's ``truth.csv``), that every file is there,
-and that every reading the mission's probe port received is in its records.
+that every reading the mission's probe port received is in its records, and that ``samples.csv``
+holds every reading the SITL's probe sent during the search (its ``probe.csv``), value for value.
 
 Short: the time cap is 100 s of mission time and the fault starts 60 s into the SITL's sim time
 (the search starts ~7 s in: the mission is started first, the SITL once it connects). About 1.5 min
@@ -28,6 +29,8 @@ def _fly(tmp_path, fault: str, **options):
     assert run.measures.get("reason"), run.measures
     received, kept = run.readings_accounted()
     assert received == kept and received > 0, (received, kept)
+    check = run.readings_check()  # and samples.csv holds what the SITL's probe sent during the search
+    assert check.ok and check.kept > 0, check
     assert run.closest_to_exclusion_m(catalog.load_scenario("mondego")) > 0.0
     for name in MISSION_FILES[1:]:  # every line readable (appended whole, flushed)
         text = (run.log_dir / name).read_text()

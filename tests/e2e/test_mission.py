@@ -19,6 +19,7 @@ from pymavlink import mavutil
 
 from scenarios import catalog
 from sitl.transports import free_port
+from tests.support.fault_mission import check_readings
 
 pytestmark = pytest.mark.e2e
 SPEED = 10.0  # fast enough for CI, slow enough for MAVSDK's wall-clock timers (see README, SITL)
@@ -122,6 +123,8 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     assert m["sensor_stats"]["readings"] > 0 and m["sensor_stats"]["bad_lines"] == 0
     for name in ("trajectory.png", "readings.png", "trajectory.csv", "samples.csv", "decisions.jsonl"):
         assert (mission_dir / name).stat().st_size > 0
+    check = check_readings(sitl.log, mission_dir, s.field.probe)  # every reading the SITL sent in the search
+    assert check.ok and check.kept > 0, check
 
     # ground truth: the hull (0.8 m long) never enters the exclusion circle
     with (sitl.log / "truth.csv").open() as f:

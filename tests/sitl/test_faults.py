@@ -3,6 +3,7 @@ faults on a loopback TCP port, GPS loss and MAV_CMD_INJECT_FAILURE; seeded and l
 
 from __future__ import annotations
 
+import csv
 import math
 import re
 import socket
@@ -16,7 +17,7 @@ from sitl.ezo import EzoEc
 from sitl.faults import FaultInjector, Faults, Window, parse_windows
 from sitl.faulty_link import FaultyLink
 from sitl.mavlink.parameters import encode_param
-from sitl.serial_ports import SensorBoard, TcpPort
+from sitl.serial_ports import ProbeLog, SensorBoard, TcpPort
 from sitl.transports import LinkUrl, UdpLink, free_port
 from sitl.vehicle_types import Mode
 from tests.support.mavlink_bench import e7
@@ -173,11 +174,11 @@ def test_latency_and_jitter_hold_datagrams_on_the_wall_clock_in_order():
 class Probe:
     """A sensor board on a TCP port on 127.0.0.1 reading 12.5, 13.5, ... with a client connected."""
 
-    def __init__(self, faults: Faults):
+    def __init__(self, faults: Faults, log: ProbeLog | None = None):
         self.injector = FaultInjector(faults, np.random.default_rng(5))
         self.values = iter(np.arange(12.5, 1000.0))
         read = self.injector.stuck_reading(lambda: float(next(self.values)))
-        self.board = SensorBoard(TcpPort("127.0.0.1", 0), EzoEc(read, default_interval_s=1.0), self.injector)
+        self.board = SensorBoard(TcpPort("127.0.0.1", 0), EzoEc(read, default_interval_s=1.0), self.injector, log)
         self.client = socket.create_connection(self.board.port.address, timeout=1.0)
         self.client.settimeout(0.05)
         self.pump(0.0)
@@ -212,8 +213,8 @@ class Probe:
 def probe_factory():
     made = []
 
-    def make(probe: str) -> Probe:
-        made.append(Probe(Faults(probe=probe)))
+    def make(probe: str, log: ProbeLog | None = None) -> Probe:
+        made.append(Probe(Faults(probe=probe), log))
         return made[-1]
 
     yield make
@@ -227,6 +228,23 @@ def test_probe_silent_for_a_window(probe_factory):
     assert len(before) == 2 and during == [] and len(after) == 3  # readings at 1, 2 | 3-6 silent | 7, 8, 9 s
     assert p.board.readings_sent == 5
     assert [e.kind for e in p.injector.events] == ["fault_start", "fault_stop"]
+
+
+def test_probe_csv_records_every_reading_and_what_the_faults_did(probe_factory, tmp_path):
+    p = probe_factory("silent@3+2, garbage@5+2, stuck@7+2", ProbeLog(tmp_path / "probe.csv", wall=lambda: 1.7e9))
+    received = p.lines(0.25, 11.0)
+    with (tmp_path / "probe.csv").open() as f:  # flushed per row: readable while the board runs
+        rows = list(csv.DictReader(f))
+    assert [(r["time_s"], r["sent"], r["fault"]) for r in rows] == [
+        ("1.000", "1", ""), ("2.000", "1", ""), ("3.000", "0", "silent"), ("4.000", "0", "silent"),
+        ("5.000", "0", "garbage"), ("6.000", "0", "garbage"), ("7.000", "1", "stuck"), ("8.000", "1", "stuck"),
+        ("9.000", "1", ""), ("10.000", "1", "")]
+    assert all(r["wall_unix_s"] == "1700000000.000" for r in rows)
+    readings = [line.decode() for line in received if not line.startswith(b"?")]
+    assert readings == [r["value_uScm"] for r in rows if r["sent"] == "1"]  # the values the client got
+    assert [r["value_uScm"] for r in rows[:7]] == ["12.50", "13.50", "14.50", "15.50", "16.50", "17.50", "18.50"]
+    assert rows[7]["value_uScm"] == "18.50"  # stuck
+    assert p.board.readings_sent == 6
 
 
 def test_probe_stuck_value(probe_factory):

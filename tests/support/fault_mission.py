@@ -4,6 +4,7 @@ separate processes on 127.0.0.1, and what it left behind. Used by ``tests/e2e/te
 
 from __future__ import annotations
 
+import bisect
 import csv
 import json
 import math
@@ -16,6 +17,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from autonomy.field import Probe, load_field
 from scenarios import catalog
 from scenarios.sitl_app import SitlProcess
 from sitl.transports import free_port
@@ -47,6 +49,39 @@ def field_file(tmp: Path, time_cap_s: float) -> Path:
     return path
 
 
+@dataclass(frozen=True)
+class ReadingsCheck:
+    """The readings the SITL's probe sent during the search (its ``probe.csv``, rows sent, between the
+    search's start and end on the autopilot's clock) against the mission's ``samples.csv``."""
+
+    sent: int  # readings the SITL sent during the search
+    kept: int  # rows of samples.csv
+    ends: tuple[int, int] | None  # samples.csv's first and last rows, in readings from the window's (None:
+    # its values are not a run of the SITL's, converted as the mission converts them)
+
+    @property
+    def ok(self) -> bool:
+        """Every reading sent during the search is in samples.csv, with its value, give or take one at each end."""
+        return self.ends is not None and max(map(abs, self.ends)) <= 1
+
+
+def check_readings(sitl_dir: Path, log_dir: Path, probe: Probe) -> ReadingsCheck:
+    """Compare what the SITL sent during the search with ``samples.csv``; the window is the mission's
+    ``search_start_autopilot_s`` plus its ``movement_time_s``, on the SITL's sim clock."""
+    m = json.loads((log_dir / "measures.json").read_text())
+    with (sitl_dir / "probe.csv").open() as f:
+        sent = [r for r in csv.DictReader(f) if r["sent"] == "1"]
+    with (log_dir / "samples.csv").open() as f:
+        kept = [r["concentration_gpm3"] for r in csv.DictReader(f)]
+    times = [float(r["time_s"]) for r in sent]
+    start = m["search_start_autopilot_s"]
+    first, end = bisect.bisect_left(times, start), bisect.bisect_right(times, start + m["movement_time_s"])
+    values = [f"{max(0.0, probe.concentration_gpm3(float(r['value_uScm']))):.4f}" for r in sent]
+    ends = next(((a, first + a + len(kept) - end) for a in (0, -1, 1, -2, 2, -3, 3)
+                 if first + a >= 0 and values[first + a:first + a + len(kept)] == kept), None)
+    return ReadingsCheck(end - first, len(kept), ends)
+
+
 @dataclass
 class FaultRun:
     fault: str
@@ -56,6 +91,7 @@ class FaultRun:
     sitl_dir: Path
     sitl_done: dict
     stderr: str
+    field_path: Path
     measures: dict = field(default_factory=dict)
 
     @property
@@ -65,6 +101,9 @@ class FaultRun:
     def samples(self) -> list[dict]:
         with (self.log_dir / "samples.csv").open() as f:
             return list(csv.DictReader(f))
+
+    def readings_check(self) -> ReadingsCheck:
+        return check_readings(self.sitl_dir, self.log_dir, load_field(self.field_path).probe)
 
     def readings_accounted(self) -> tuple[int, int]:
         """(readings the mission's probe port received, readings it kept: before the search + every row
@@ -124,7 +163,7 @@ def run_fault_mission(tmp: Path, fault: str, seed: int, *, time_cap_s: float = 2
             sitl.stop()
         reader.join(5.0)
     run = FaultRun(fault, seed, mission.returncode, log_dir, sitl_dir, {} if sitl is None else sitl.done or {},
-                   "".join(lines))
+                   "".join(lines), path)
     if (log_dir / "measures.json").is_file():
         run.measures = json.loads((log_dir / "measures.json").read_text())
     return run
