@@ -35,6 +35,12 @@ class MissionLog:
         if time_s >= self._next_t:
             self._trajectory.append(self._here)
             self._next_t = time_s + self.period_s
+        self.record(samples)
+
+    def record(self, samples: Sequence[Sample]) -> None:
+        """Log samples without a new position (each at the position where it arrived, or at the last
+        observed one); ``observe`` does this with the samples it is given."""
+        x_m, y_m = self._here[1:]
         for sample in samples:
             sx, sy = (x_m, y_m) if sample.position_m is None else sample.position_m
             c = sample.concentration_gpm3

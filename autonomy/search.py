@@ -69,6 +69,7 @@ class SearchResult:
     zone: ExclusionZone | None
     routed: RoutedVehicle
     extra: dict[str, Any] = field(default_factory=dict)
+    ended_s: float = math.nan  # the vehicle's clock when the search took the probe's readings for the last time
 
 
 Wait = Callable[[float], Outcome | None]
@@ -115,7 +116,11 @@ class Search:
         return end_of_search(status, self.routed, self.log, self.caps, self.truth)
 
     def finish(self, outcome: Outcome) -> SearchResult:
-        """Stop the tree, hold the boat, and the measures of everything recorded."""
+        """Log the readings that arrived after the last tick took them (a command can hold a tick up for
+        seconds on a bad link; a pause for the link lasts until it returns or the search gives up), stop
+        the tree, hold the boat, and the measures of everything recorded."""
+        ended_s = self.vehicle.time_s
+        self.log.record([_on_mission_clock(s, self.start_s) for s in self.inbox.pull()])
         hold_error = _stop(self.mission, self.routed)
         here = self.routed.zone_goal if outcome is Outcome.REACHED_EXCLUSION else self.log.position_m
         estimate, uncertainty = final_estimate(outcome, self.mission, self.belief, here)
@@ -124,7 +129,8 @@ class Search:
                           uncertainty_m=uncertainty, source_xy=None if self.truth is None else self.truth.source_xy)
         if hold_error:
             result["hold_error"] = hold_error
-        return SearchResult(outcome, result, self.log, self.mission, self.belief, self.routed.zone, self.routed)
+        return SearchResult(outcome, result, self.log, self.mission, self.belief, self.routed.zone, self.routed,
+                            ended_s=ended_s)
 
 
 def run_search(vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, search: SearchParams,

@@ -237,7 +237,7 @@ def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | Non
             progress(log, mission)
 
         pre_search = len(sensor.drain())  # readings before the search: not the search's
-        search_start_autopilot_s = vehicle.clock_zero_s + vehicle.time_s  # from here on, samples.csv's
+        search_start_autopilot_s = vehicle.clock_zero_s + vehicle.time_s  # the autopilot's clock at that drain
         result = run_search(vehicle, sensor, args.strategy, config.search, config.strategy, belief, zone=zone,
                             wait=watch, tick_period_s=1.0 / config.probe.rate_hz, caps=config.caps, truth=truth,
                             on_tick=on_tick)
@@ -248,6 +248,7 @@ def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | Non
                            reason=_reason(result, watch), sensor_stats=vars(sensor.stats),
                            readings_before_search=pre_search, readings_after_search=len(sensor.drain()),
                            search_start_autopilot_s=search_start_autopilot_s,
+                           search_end_autopilot_s=vehicle.clock_zero_s + result.ended_s,
                            vehicle_commands=dict(vehicle.commands_sent),
                            vehicle_commands_timed_out=dict(vehicle.commands_timed_out), **watch.summary())
     if vehicle.pending is not None:  # the last goto or hold was never acknowledged (the link was down)

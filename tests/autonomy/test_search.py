@@ -69,7 +69,9 @@ def test_samples_and_detections_are_on_the_mission_clock_not_the_vehicles():
     assert 0.0 < m["first_detection_time_s"] < 1.0  # the first tick, not 100.5 s
     samples = result.log.samples
     assert samples[0, 0] == pytest.approx(m["first_detection_time_s"])
-    assert samples[-1, 0] <= m["movement_time_s"] + 1e-9
+    # the last one arrived after the last tick took its readings: logged too, at the search's end
+    assert m["movement_time_s"] < samples[-1, 0] < m["movement_time_s"] + 0.5
+    assert samples[-2, 0] <= m["movement_time_s"] + 1e-9
     assert vehicle.holds >= 1  # the boat holds at the end
 
 
@@ -83,7 +85,8 @@ def test_what_wait_reports_ends_the_search_and_keeps_the_record():
 
     result = _search(vehicle, caps=Caps(1e3, 1e3), wait=wait)
     assert result.outcome is Outcome.LOST_LINK and result.measures["success"] is None
-    assert result.mission.ticks == 3 and len(result.log.samples) == 3
+    # one reading a tick, and the one that arrived while wait held the search up: kept
+    assert result.mission.ticks == 3 and len(result.log.samples) == 4
     assert calls[1] - calls[0] == pytest.approx(0.5)  # one tick period apart on the vehicle's clock
 
 

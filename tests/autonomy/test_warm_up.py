@@ -14,6 +14,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -68,7 +69,7 @@ print(json.dumps({"new": new, "runs": runs, "kernels": len(before)}))
 def test_after_the_warm_up_a_search_compiles_nothing(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}
     done = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, timeout=850, env=env,
-                          cwd=os.path.dirname(os.path.dirname(os.path.dirname(__file__))))
+                          cwd=Path(__file__).parents[2])
     assert done.returncode == 0, done.stderr[-3000:]
     report = json.loads(done.stdout.splitlines()[-1])
     runs = report["runs"]

@@ -66,16 +66,17 @@ class ReadingsCheck:
 
 
 def check_readings(sitl_dir: Path, log_dir: Path, probe: Probe) -> ReadingsCheck:
-    """Compare what the SITL sent during the search with ``samples.csv``; the window is the mission's
-    ``search_start_autopilot_s`` plus its ``movement_time_s``, on the SITL's sim clock."""
+    """Compare what the SITL sent during the search with ``samples.csv``; the search is the mission's
+    ``search_start_autopilot_s`` to ``search_end_autopilot_s`` (its first and last take of the probe's
+    readings), on the SITL's sim clock."""
     m = json.loads((log_dir / "measures.json").read_text())
     with (sitl_dir / "probe.csv").open() as f:
         sent = [r for r in csv.DictReader(f) if r["sent"] == "1"]
     with (log_dir / "samples.csv").open() as f:
         kept = [r["concentration_gpm3"] for r in csv.DictReader(f)]
     times = [float(r["time_s"]) for r in sent]
-    start = m["search_start_autopilot_s"]
-    first, end = bisect.bisect_left(times, start), bisect.bisect_right(times, start + m["movement_time_s"])
+    first = bisect.bisect_left(times, m["search_start_autopilot_s"])
+    end = bisect.bisect_right(times, m["search_end_autopilot_s"])
     values = [f"{max(0.0, probe.concentration_gpm3(float(r['value_uScm']))):.4f}" for r in sent]
     ends = next(((a, first + a + len(kept) - end) for a in (0, -1, 1, -2, 2, -3, 3)
                  if first + a >= 0 and values[first + a:first + a + len(kept)] == kept), None)
