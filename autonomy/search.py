@@ -75,6 +75,7 @@ class SearchResult:
     routed: RoutedVehicle
     inputs: TickInputs  # what the tree saw at each tick, for a replay (autonomy.replay)
     extra: dict[str, Any] = field(default_factory=dict)
+    ended_s: float = math.nan  # the vehicle's clock when the search took the probe's readings for the last time
 
 
 Wait = Callable[[float], Outcome | None]
@@ -122,7 +123,11 @@ class Search:
         return end_of_search(status, self.routed, self.log, self.caps, self.truth)
 
     def finish(self, outcome: Outcome) -> SearchResult:
-        """Stop the tree, hold the boat, and the measures of everything recorded."""
+        """Log the readings that arrived after the last tick took them (a command can hold a tick up for
+        seconds on a bad link; a pause for the link lasts until it returns or the search gives up), stop
+        the tree, hold the boat, and the measures of everything recorded."""
+        ended_s = self.view.vehicle.time_s
+        self.log.record([_on_mission_clock(s, self.start_s) for s in self.view.sensor.drain()])
         hold_error = _stop(self.mission, self.routed)
         here = self.routed.zone_goal if outcome is Outcome.REACHED_EXCLUSION else self.log.position_m
         estimate, uncertainty = final_estimate(outcome, self.mission, self.belief, here)
@@ -132,7 +137,7 @@ class Search:
         if hold_error:
             result["hold_error"] = hold_error
         return SearchResult(outcome, result, self.log, self.mission, self.belief, self.routed.zone, self.routed,
-                            self.inputs)
+                            self.inputs, ended_s=ended_s)
 
 
 def run_search(vehicle: Vehicle, sensor: ConductivitySensor, strategy: str, search: SearchParams,

@@ -86,18 +86,24 @@ def platform_from_exclusion(config: FieldConfig, exclusion: tuple[float, float, 
 
 
 def warm_up(config: FieldConfig) -> float:
-    """Load (or, on a fresh install, compile) the belief's numba kernels before the search, so that
-    no compile time lands in the paper's computation time; returns the processor seconds it took."""
+    """Load (or, on a fresh install, compile) every numba kernel the belief-based strategies call before
+    the search, so that no compile time lands in the paper's computation time: the belief's update,
+    resampling (forced: whether two readings bring the ESS below the threshold depends on the site's
+    prior) and metrics, and Infotaxis' expected entropy on the belief's read-only views. Returns the
+    processor seconds it took. ``tests/autonomy/test_warm_up.py`` checks that a search compiles nothing."""
     import numpy as np
 
     t0 = time.process_time()
     belief = config.make_belief(np.random.default_rng(0))
     from autonomy.belief import summary
+    from autonomy.strategies.infotaxis import candidate_entropies
 
     x, y = config.search.prior_x_m[0], 0.0
     for c in (0.0, 10.0 * config.search.tau_d_gpm3):
         belief.update(x, y, c)
+    belief.force_resample()
     summary(belief, x, y)
+    candidate_entropies(belief, [(x, y)], config.search, config.strategy)
     return time.process_time() - t0
 
 
@@ -242,6 +248,7 @@ def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | Non
                           acceptance_radius_m=vehicle.acceptance_radius_m, tick_period_s=tick_period_s, zone=zone,
                           truth=truth)
         pre_search = len(sensor.drain())  # readings before the search: not the search's
+        search_start_autopilot_s = vehicle.clock_zero_s + vehicle.time_s  # the autopilot's clock at that drain
         result = run_search(vehicle, sensor, args.strategy, config.search, config.strategy, belief, zone=zone,
                             wait=watch, tick_period_s=tick_period_s, caps=config.caps, truth=truth,
                             on_tick=on_tick, inputs=recorder.inputs)
@@ -251,6 +258,8 @@ def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | Non
     result.measures.update(strategy=args.strategy, field_id=config.id, connect=args.connect, sensor=args.sensor,
                            reason=_reason(result, watch), sensor_stats=vars(sensor.stats),
                            readings_before_search=pre_search, readings_after_search=len(sensor.drain()),
+                           search_start_autopilot_s=search_start_autopilot_s,
+                           search_end_autopilot_s=vehicle.clock_zero_s + result.ended_s,
                            vehicle_commands=dict(vehicle.commands_sent),
                            vehicle_commands_timed_out=dict(vehicle.commands_timed_out), **watch.summary())
     if vehicle.pending is not None:  # the last goto or hold was never acknowledged (the link was down)
