@@ -96,10 +96,12 @@ def warm_up(config: FieldConfig) -> float:
     t0 = time.process_time()
     belief = config.make_belief(np.random.default_rng(0))
     from autonomy.belief import summary
+    from autonomy.belief.particle_filter import STRONG_SIGMAS
     from autonomy.strategies.infotaxis import candidate_entropies
 
     x, y = config.search.prior_x_m[0], 0.0
-    for c in (0.0, 10.0 * config.search.tau_d_gpm3):
+    strong = max(10.0 * config.search.tau_d_gpm3, STRONG_SIGMAS * config.search.sigma_m_gpm3)
+    for c in (0.0, strong):  # a strong reading: resampling then keeps the sources upflow of it (keep_upflow)
         belief.update(x, y, c)
     belief.force_resample()
     summary(belief, x, y)

@@ -178,7 +178,7 @@ def test_a_strong_reading_keeps_every_resampled_source_upflow_of_it():
     b.update(120.0, 0.0, STRONG_SIGMAS * SEARCH.sigma_m_gpm3)
     b.update(100.0, 0.0, 2 * STRONG_SIGMAS * SEARCH.sigma_m_gpm3)  # downflow of the first: not tighter
     assert b.upstream_bound_m == pytest.approx(-120.0)
-    b._resample()
+    b.force_resample()
     assert np.all(b.particles[:, 0] >= 120.0 - 1e-9)
 
 

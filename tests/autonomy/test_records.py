@@ -116,11 +116,8 @@ class FakeVehicle:
     """MavsdkVehicle's surface, interrupted (Ctrl-C) at one stage."""
 
     stop_at = ""
-<<<<<<< HEAD
     acceptance_radius_m = 0.5
-=======
     clock_zero_s = 12.5  # the autopilot's time at mission time 0
->>>>>>> link2
 
     def __init__(self, url, **_):
         self.url, self.commands_sent, self.commands_timed_out = url, {}, {}
@@ -208,11 +205,8 @@ def test_ctrl_c_at_every_stage_exits_130_with_the_measures_written(tmp_path, mon
     if stage == "search":
         assert m["reason"] == "Ctrl-C during the search" and math.isfinite(m["travelled_distance_m"])
         assert (log / "samples.csv").read_text().count("\n") >= 2
-<<<<<<< HEAD
         assert main(["replay", str(log)]) == 0  # a mission cut short replays up to where it was cut
-=======
         assert m["search_start_autopilot_s"] > FakeVehicle.clock_zero_s
->>>>>>> link2
     else:
         assert m["reason"] == f"Ctrl-C during {stage}" and m["stage"] == stage
 

@@ -1,13 +1,10 @@
 """The fault matrix (issue 14): ``osl mission`` against ``osl sitl`` on mondego at 10x with the SITL's
 fault injection, separate processes on 127.0.0.1. Each case checks the outcome it should have, that
 the hull never entered the exclusion circle (the SITL's ``truth.csv``), that every file is there,
-<<<<<<< HEAD
-that every reading the mission's probe port received is in its records, and that ``osl replay``
-re-derives the mission's decisions from them exactly (several readings a tick on a lossy link).
-=======
-that every reading the mission's probe port received is in its records, and that ``samples.csv``
-holds every reading the SITL's probe sent during the search (its ``probe.csv``), value for value.
->>>>>>> link2
+that every reading the mission's probe port received is in its records, that ``samples.csv`` holds
+every reading the SITL's probe sent during the search (its ``probe.csv``), value for value, and that
+``osl replay`` re-derives the mission's decisions from them exactly (several readings a tick on a
+lossy link).
 
 Short: the time cap is 100 s of mission time and the fault starts 60 s into the SITL's sim time
 (the search starts ~7 s in: the mission is started first, the SITL once it connects). About 1.5 min
@@ -44,8 +41,9 @@ def _fly(tmp_path, fault: str, **options):
         assert text.endswith("\n")
         if name.endswith(".jsonl"):
             assert all(json.loads(line) for line in text.splitlines())
-    ticks = TickInputs.load(run.log_dir / TICKS_FILE)  # every reading of the search, tick by tick
-    assert sum(len(t.readings) for t in ticks.ticks) == len(run.samples())
+    ticks = TickInputs.load(run.log_dir / TICKS_FILE)  # every reading the tree saw, tick by tick
+    # samples.csv also holds the readings that arrived after the last tick (logged at the search's end)
+    assert sum(len(t.readings) for t in ticks.ticks) <= len(run.samples())
     assert main(["replay", str(run.log_dir)]) == 0  # and the decisions re-derived from them, bit for bit
     return run
 
