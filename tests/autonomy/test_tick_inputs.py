@@ -88,8 +88,11 @@ def test_a_tick_of_several_readings_replays_exactly(tmp_path):
     result, probe, setup = _fly(tmp_path)
     assert max(probe.bursts) >= 8 and probe.bursts.count(0) > 10  # bursts of many readings, and ticks of none
     inputs = result.inputs
-    assert [len(t.readings) for t in inputs.ticks[1:]] == probe.bursts
-    assert [r for t in inputs.ticks for r in t.readings] == probe.sent
+    # the last burst is the search's end taking what arrived after its last tick: logged, never ticked
+    assert [len(t.readings) for t in inputs.ticks[1:]] == probe.bursts[:-1]
+    ticked = [r for t in inputs.ticks for r in t.readings]
+    assert ticked == probe.sent[:len(ticked)]
+    assert len(result.log.samples) == len(probe.sent)  # every reading the probe sent is logged
     assert sum(r.concentration_gpm3 >= setup.search.tau_d_gpm3 for r in probe.sent) > 20
     recorded = [d.row() for d in result.mission.record]
     assert len(recorded) > 10 and len({d["behaviour"] for d in recorded}) >= 3
