@@ -86,18 +86,26 @@ def platform_from_exclusion(config: FieldConfig, exclusion: tuple[float, float, 
 
 
 def warm_up(config: FieldConfig) -> float:
-    """Load (or, on a fresh install, compile) the belief's numba kernels before the search, so that
-    no compile time lands in the paper's computation time; returns the processor seconds it took."""
+    """Load (or, on a fresh install, compile) every numba kernel the belief-based strategies call before
+    the search, so that no compile time lands in the paper's computation time: the belief's update,
+    resampling (forced: whether two readings bring the ESS below the threshold depends on the site's
+    prior) and metrics, and Infotaxis' expected entropy on the belief's read-only views. Returns the
+    processor seconds it took. ``tests/autonomy/test_warm_up.py`` checks that a search compiles nothing."""
     import numpy as np
 
     t0 = time.process_time()
     belief = config.make_belief(np.random.default_rng(0))
     from autonomy.belief import summary
+    from autonomy.belief.particle_filter import STRONG_SIGMAS
+    from autonomy.strategies.infotaxis import candidate_entropies
 
     x, y = config.search.prior_x_m[0], 0.0
-    for c in (0.0, 10.0 * config.search.tau_d_gpm3):
+    strong = max(10.0 * config.search.tau_d_gpm3, STRONG_SIGMAS * config.search.sigma_m_gpm3)
+    for c in (0.0, strong):  # a strong reading: resampling then keeps the sources upflow of it (keep_upflow)
         belief.update(x, y, c)
+    belief.force_resample()
     summary(belief, x, y)
+    candidate_entropies(belief, [(x, y)], config.search, config.strategy)
     return time.process_time() - t0
 
 
@@ -182,6 +190,10 @@ def _mission(args, config: FieldConfig, platform: Platform | None, truth: Truth 
         return ended("error", f"{run.stage}: {type(exc).__name__}: {exc}", EXIT_ERROR)
     result.measures["warmup_s"] = warmup_s
     save_mission(result, log_dir, config, title=f"{config.id} {args.strategy} via {args.connect}", recorder=recorder)
+    if args.animate:
+        from autonomy.animation import animate_mission
+
+        console.print(f"wrote {animate_mission(log_dir, args.animate)}")
     print_measures(result.measures, console=Console())
     console.print(f"logs and pictures in {log_dir}")
     if result.outcome is Outcome.INTERRUPTED:
@@ -197,6 +209,8 @@ def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | Non
     from autonomy.exclusion import ExclusionZone
     from autonomy.ezo_sensor import EzoConductivitySensor
     from autonomy.mavsdk_vehicle import GeoOrigin, MavsdkVehicle, VehicleError
+    from autonomy.replay import save_replay_setup
+    from autonomy.seeding import EpisodeSeed
 
     origin = GeoOrigin(config.origin.lat_deg, config.origin.lon_deg, config.origin.alt_m)
     vehicle = MavsdkVehicle(args.connect, origin=origin, speed_mps=config.search.agent_speed_mps)
@@ -213,7 +227,8 @@ def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | Non
             if platform is not None:
                 vehicle.upload_exclusion(platform.x_m, platform.y_m, platform.radius_m)
                 zone = ExclusionZone(platform.x_m, platform.y_m, platform.radius_m, margin_m=args.margin)
-            belief = config.make_belief(_filter_rng(args.seed)) if needs_belief(args.strategy) else None
+            filter_seed = _filter_seed(args)
+            belief = None if filter_seed is None else config.make_belief(EpisodeSeed(*filter_seed).generator("filter"))
             run.stage = "arm"
             vehicle.arm()
         except (VehicleError, ConnectionError) as exc:
@@ -230,16 +245,23 @@ def _fly(args: argparse.Namespace, config: FieldConfig, platform: Platform | Non
             recorder(log, mission)
             progress(log, mission)
 
+        tick_period_s = 1.0 / config.probe.rate_hz
+        save_replay_setup(args.log, field_path=args.field_path, strategy=args.strategy, filter_seed=filter_seed,
+                          acceptance_radius_m=vehicle.acceptance_radius_m, tick_period_s=tick_period_s, zone=zone,
+                          truth=truth)
         pre_search = len(sensor.drain())  # readings before the search: not the search's
+        search_start_autopilot_s = vehicle.clock_zero_s + vehicle.time_s  # the autopilot's clock at that drain
         result = run_search(vehicle, sensor, args.strategy, config.search, config.strategy, belief, zone=zone,
-                            wait=watch, tick_period_s=1.0 / config.probe.rate_hz, caps=config.caps, truth=truth,
-                            on_tick=on_tick)
+                            wait=watch, tick_period_s=tick_period_s, caps=config.caps, truth=truth,
+                            on_tick=on_tick, inputs=recorder.inputs)
     finally:
         sensor.close()
         vehicle.close()
     result.measures.update(strategy=args.strategy, field_id=config.id, connect=args.connect, sensor=args.sensor,
                            reason=_reason(result, watch), sensor_stats=vars(sensor.stats),
                            readings_before_search=pre_search, readings_after_search=len(sensor.drain()),
+                           search_start_autopilot_s=search_start_autopilot_s,
+                           search_end_autopilot_s=vehicle.clock_zero_s + result.ended_s,
                            vehicle_commands=dict(vehicle.commands_sent),
                            vehicle_commands_timed_out=dict(vehicle.commands_timed_out), **watch.summary())
     if vehicle.pending is not None:  # the last goto or hold was never acknowledged (the link was down)
@@ -265,12 +287,11 @@ def _reason(result, watch) -> str:
             Outcome.INTERRUPTED: "Ctrl-C during the search"}[o]
 
 
-def _filter_rng(seed: int):
-    """The particle filter's generator: the stream of a simulated episode of this seed (``osl sitl
-    --seed``), so a SITL mission and its in-process twin start from the same particles."""
-    from autonomy.seeding import EpisodeSeed
-
-    return EpisodeSeed(seed, 0, 0).generator("filter")
+def _filter_seed(args: argparse.Namespace) -> tuple[int, int, int] | None:
+    """The ``EpisodeSeed`` whose "filter" stream the particle filter draws from (None without a belief):
+    that of a simulated episode of this seed (``osl sitl --seed``), so a SITL mission and its
+    in-process twin start from the same particles."""
+    return (args.seed, 0, 0) if needs_belief(args.strategy) else None
 
 
 def _progress(console, every_s: float):
@@ -296,8 +317,8 @@ def add_parser(sub: argparse._SubParsersAction, field_ref_help: str = "") -> arg
     p.add_argument("--sensor", default="socket://127.0.0.1:5760",
                    help="pyserial URL or device of the EZO-EC probe: /dev/ttyUSB0, socket://host:port")
     p.add_argument("--strategy", type=strategy_argument, default="hybrid", metavar="NAME|policy:MODULE:CALLABLE",
-                   help="hybrid, fast_cognitive, silkworm, infotaxis, or a policy (policy:package.module:callable "
-                   "or policy:path/to/file.py:callable; default hybrid)")
+                   help="hybrid, fast_cognitive, silkworm, infotaxis, weighted, or a policy "
+                   "(policy:package.module:callable or policy:path/to/file.py:callable; default hybrid)")
     p.add_argument("--field", "--scenario", dest="field", default="mondego", metavar="FILE|NAME",
                    help="the field file (site origin, probe calibration, platform, search and strategy "
                    "parameters, caps), or a scenario whose field part to use" + field_ref_help + " (default mondego)")
@@ -317,5 +338,7 @@ def add_parser(sub: argparse._SubParsersAction, field_ref_help: str = "") -> arg
     p.add_argument("--warm-up", action="store_true",
                    help="only load (on a fresh install: compile) the belief's kernels, then exit; every mission "
                    "does this before it connects, an image build can do it once (docker/Dockerfile)")
+    p.add_argument("--animate", metavar="GIF|MP4",
+                   help="after the mission, replay its log into this animation (MP4 needs ffmpeg)")
     p.set_defaults(handler=main)
     return p

@@ -24,10 +24,22 @@ are refreshed only where a log-weight changed (or, when most particles see the r
 vectorised pass, to the same numbers), their sums kept for the normalisation and the effective sample
 size, and the cloud is re-based on its largest log-weight only when the weights drift towards overflow
 or underflow ("lazy normalisation"). When the effective sample size falls
-below ``resample_ess_fraction * N`` the cloud is resampled systematically; every duplicate copy of
-a particle is moved by a Gaussian jitter (roughening) of ``roughening`` weighted standard
-deviations per component, never less than ``roughening_floor`` of the prior width, reflected into
-the prior box, so the cloud never collapses to one point.
+below ``resample_ess_fraction * N`` the cloud is resampled systematically and regularised as in the
+regularised particle filter (Musso, Oudjane and Le Gland 2001) with Liu and West's (2001) shrinkage:
+every copy of a particle p becomes ``a p + (1 - a) m + h L e``, m and L L^T the weighted cloud's own
+mean and covariance, e standard normals, h ``kernel_bandwidth`` (0.5, as advised for multimodal
+densities) times the optimal bandwidth for a Gaussian density from N particles in 5 dimensions
+(0.365 for N = 5000) and a = sqrt(1 - h^2), so that the new cloud has the old one's mean and
+covariance (a plain kernel would widen it by 1 + h^2 at every resampling, and resampling follows
+most detections), reflected into the prior box. When one reading has left fewer effective particles
+than the resampling threshold (in the extreme, one particle with all the weight and a covariance of zero) the
+covariance is taken with the weights tempered, ``w^beta``, until they count that many
+(:func:`kernel_weights`). The jitter is as wide as the belief itself, whatever the
+scenario's likelihood: no fixed floor, and a cloud that the readings narrow keeps a proportionate
+spread instead of collapsing onto copies of one particle. The jitter forgets old readings, so the strong
+ones are remembered as a bound: a reading of ``STRONG_SIGMAS`` sigma_m or more rules out every source
+downflow of it (the model's plume is 0 upflow of its source), and a kernel move across the most upflow
+such bound is undone (:func:`keep_upflow`).
 
 All randomness comes from the numpy ``Generator`` given at construction (numba draws from it
 inside the kernels with numpy's own stream), so a run is reproducible bit for bit. Readings that
@@ -233,61 +245,124 @@ def systematic_parents(w: np.ndarray, u: float, parent: np.ndarray) -> None:
         parent[m] = j
 
 
+@njit(cache=True, error_model="numpy")
+def kernel_weights(logw: np.ndarray, ess_min: float, out: np.ndarray) -> float:
+    """The weights the regularisation kernel's covariance is taken with: ``exp(beta (logw - max))``, with
+    ``beta`` = 1 when those weights have an effective sample size of at least ``ess_min``, else the
+    largest ``beta`` in (0, 1) that gives them that many (bisection): when one reading left nearly all
+    the weight on a few particles, their own covariance is ~0, and the kernel is instead as wide as the
+    cloud was with that reading's weight flattened. Returns ``beta``."""
+    n = logw.shape[0]
+    top = logw.max()
+    lo, hi, beta = 0.0, 1.0, 1.0
+    for _ in range(40):
+        s1 = 0.0
+        s2 = 0.0
+        for i in range(n):
+            v = math.exp(beta * (logw[i] - top))
+            out[i] = v
+            s1 += v
+            s2 += v * v
+        if s1 * s1 >= ess_min * s2:
+            if beta == hi:
+                return beta
+            lo = beta
+        else:
+            hi = beta
+        beta = 0.5 * (lo + hi)
+    for i in range(n):
+        out[i] = math.exp(lo * (logw[i] - top))
+    return lo
+
+
 @njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz", "contract"})
-def jitter_scales(theta: np.ndarray, w: np.ndarray, rough: float, floor_sd: np.ndarray, out: np.ndarray) -> None:
-    """Roughening standard deviation per component: ``rough`` weighted standard deviations of ``theta``
-    (5, N), at least ``floor_sd``."""
-    n = w.shape[0]
+def weighted_moments(theta: np.ndarray, w: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> None:
+    """The weighted mean (d,) and covariance (d, d) of the particles ``theta`` (d, N) with weights ``w``."""
+    n, n_dim = w.shape[0], theta.shape[0]
     total = 0.0
     for i in range(n):
         total += w[i]
-    for d in range(theta.shape[0]):
-        row = theta[d]
-        mean = 0.0
+    for a in range(n_dim):
+        s = 0.0
         for i in range(n):
-            mean += w[i] * row[i]
-        mean /= total
-        var = 0.0
-        for i in range(n):
-            var += w[i] * (row[i] - mean) * (row[i] - mean)
-        out[d] = max(rough * math.sqrt(var / total), floor_sd[d])
+            s += w[i] * theta[a, i]
+        mean[a] = s / total
+    for a in range(n_dim):
+        for b in range(a, n_dim):
+            s = 0.0
+            for i in range(n):
+                s += w[i] * (theta[a, i] - mean[a]) * (theta[b, i] - mean[b])
+            cov[a, b] = cov[b, a] = s / total
+
+
+def optimal_bandwidth(n: int, n_dim: int) -> float:
+    """The bandwidth of a Gaussian kernel that minimises the mean integrated squared error of a density
+    estimate from ``n`` samples when the density is Gaussian: (4 / (n (d + 2)))^(1 / (d + 4)), in units
+    of the samples' own standard deviations (Musso, Oudjane and Le Gland 2001, the regularised particle
+    filter)."""
+    return (4.0 / (n * (n_dim + 2.0))) ** (1.0 / (n_dim + 4.0))
+
+
+def kernel_factor(cov: np.ndarray, bandwidth: float) -> np.ndarray:
+    """A matrix ``A`` with ``A A^T = bandwidth^2 cov``, also for a singular covariance (a component with no
+    spread gets none): the eigen-decomposition of the correlation matrix, negative round-off clipped."""
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    scale = np.where(sd > 0.0, sd, 1.0)
+    corr = cov / np.outer(scale, scale)
+    values, vectors = np.linalg.eigh(corr)
+    root = vectors * np.sqrt(np.maximum(values, 0.0))
+    return np.ascontiguousarray(bandwidth * sd[:, None] * root)
 
 
 @njit(cache=True, error_model="numpy")
-def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator, sd: np.ndarray,
-             bounds: np.ndarray, parent: np.ndarray, parent_scratch: np.ndarray, theta_new: np.ndarray,
+def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator, shrink: float,
+             mean: np.ndarray, factor: np.ndarray, bounds: np.ndarray, parent: np.ndarray, theta_new: np.ndarray,
              llh_new: np.ndarray) -> None:
-    """Systematic resampling of ``theta`` (5, N) and ``llh`` in place by the weights ``w``, then a
-    Gaussian jitter of ``sd`` on every copy after the first of each parent, reflected into ``bounds``
-    ((2, 5): low, high). Draws one uniform, then 5 normals per jittered copy, copy by copy, into
-    ``theta_new`` (scratch, as are ``parent``, ``parent_scratch`` and ``llh_new``)."""
+    """Systematic resampling of ``theta`` (d, N) and ``llh`` in place by the weights ``w``; every copy of a
+    parent p becomes ``shrink p + (1 - shrink) mean + factor @ e`` (``mean`` (d,), ``factor`` (d, d), ``e``
+    d standard normals drawn particle by particle), reflected into ``bounds`` ((2, d): low, high). Draws
+    one uniform, then d N normals into ``theta_new`` (scratch, as are ``parent`` and ``llh_new``)."""
     n = w.shape[0]
     n_dim = theta.shape[0]
     systematic_parents(w, rng.random(), parent)
     for m in range(n):
         llh_new[m] = llh[parent[m]]
     llh[:] = llh_new
-    # the jittered copies (branch-free list, then branch-free loops), and their normals copy by copy
-    dup = parent_scratch
-    n_dup = 0
-    for m in range(1, n):
-        dup[n_dup] = m
-        n_dup += parent[m] == parent[m - 1]
     normals = theta_new.ravel()
-    for j in range(n_dup * n_dim):
+    for j in range(n * n_dim):
         normals[j] = rng.standard_normal()
     row_new = llh_new  # free again: llh is done
     for d in range(n_dim):
         row = theta[d]
+        lo, hi = bounds[0, d], bounds[1, d]
         for m in range(n):
-            row_new[m] = row[parent[m]]
-        lo, hi, s = bounds[0, d], bounds[1, d], sd[d]
-        for j in range(n_dup):
-            m = dup[j]
-            v = row_new[m] + s * normals[j * n_dim + d]
+            s = 0.0
+            for k in range(n_dim):
+                s += factor[d, k] * normals[m * n_dim + k]
+            v = shrink * row[parent[m]] + (1.0 - shrink) * mean[d] + s
             v = 2.0 * lo - v if v < lo else (2.0 * hi - v if v > hi else v)
             row_new[m] = lo if v < lo else (hi if v > hi else v)
         row[:] = row_new
+
+
+STRONG_SIGMAS = 3.0
+"""A reading of at least this many sigma_m is one that a particle predicting 0 there explains with a
+likelihood ratio below exp(-STRONG_SIGMAS^2 / 2) (1 %): the posterior has (almost) no mass on sources
+downflow of where it was taken, since the model's plume is 0 upflow of its source."""
+
+
+@njit(cache=True, error_model="numpy")
+def keep_upflow(theta: np.ndarray, parent: np.ndarray, old_xy: np.ndarray, cos_d: float, sin_d: float,
+                bound: float) -> None:
+    """Undo the kernel's move of every source ``theta[0:2]`` it took downflow of ``bound`` (its along-flow
+    coordinate above it): that copy keeps its parent's position ``old_xy[:, parent]``. The support of
+    the strong readings is the target's, so this is the Metropolis step of a symmetric move onto it
+    (accept inside, stay outside); the kernel's jitter forgets old readings, this keeps what the strong
+    ones ruled out (the upwind constraint of Li et al. 2011)."""
+    for m in range(theta.shape[1]):
+        if theta[0, m] * cos_d + theta[1, m] * sin_d > bound:
+            theta[0, m] = old_xy[0, parent[m]]
+            theta[1, m] = old_xy[1, parent[m]]
 
 
 class ParticleBelief:
@@ -305,8 +380,8 @@ class ParticleBelief:
             raise ValueError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got {likelihood!r}")
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        for name, ok in (("miss_probability", 0 < search.miss_probability <= 1), ("roughening", search.roughening >= 0),
-                         ("roughening_floor", search.roughening_floor > 0), ("n_particles", search.n_particles >= 1)):
+        for name, ok in (("miss_probability", 0 < search.miss_probability <= 1),
+                         ("n_particles", search.n_particles >= 1), ("kernel_bandwidth", search.kernel_bandwidth >= 0)):
             if not ok:
                 raise ValueError(f"search.{name} out of range: {getattr(search, name)!r}")
         n = search.n_particles
@@ -323,7 +398,8 @@ class ParticleBelief:
         self._rng = rng
         self._bounds = np.array([search.prior_x_m, search.prior_y_m, search.prior_q_gps, search.prior_dy_m2ps,
                                  search.prior_dz_m2ps], dtype=np.float64).T.copy()
-        self._floor_sd = search.roughening_floor * (self._bounds[1] - self._bounds[0])
+        self._bandwidth = min(search.kernel_bandwidth * optimal_bandwidth(n, 5), 1.0)
+        self._shrink = math.sqrt(1.0 - self._bandwidth**2)  # Liu-West: the kernel keeps the cloud's covariance
         self._theta = np.empty((5, n))
         for d in range(5):
             self._theta[d] = rng.uniform(self._bounds[0, d], self._bounds[1, d], n)
@@ -342,16 +418,24 @@ class ParticleBelief:
         self._llh = np.zeros(n)
         self._state = np.array([0.0, float(n), float(n)])
         self._parent = np.empty(n, dtype=np.int64)
-        self._dup = np.empty(n, dtype=np.int64)
         self._theta_new = np.empty((5, n))
+        self._old_xy = np.empty((2, n))
         self._llh_new = np.empty(n)
-        self._sd = np.empty(5)
+        self._mean = np.empty(5)
+        self._kernel_w = np.empty(n)
+        self.kernel_beta = 1.0
+        """The tempering of the weights behind the last regularisation kernel (1: the weights as they were)."""
+        self._cov = np.empty((5, 5))
         p = self._plume  # the arrays are only ever changed in place: their tuple is built once
         self._cloud = (self._theta.view(), self._w.view(), self._llh.view())
         for view in self._cloud:
             view.flags.writeable = False
         self._update_args = (par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo, p.pack, p.thin_i, p.thick_i,
                              p.k32, p.scratch32, self._logw, self._w, self._llh, self._state)
+        self.upstream_bound_m = math.inf
+        """Along-flow coordinate (``x cos u_d + y sin u_d``) of the most upflow strong reading so far: the
+        model's plume is 0 upflow of its source, so every source downflow of it is ruled out
+        (:data:`STRONG_SIGMAS`); the regularisation kernel's copies are kept upflow of it."""
         self.n_updates = 0
         self.n_rejected = 0
         self.n_resamples = 0
@@ -456,15 +540,28 @@ class ParticleBelief:
             raise ValueError(f"update: agent position must be finite, got ({x_m!r}, {y_m!r})")
         self.n_seen_last = likelihood_update(x, y, z, *self._update_args)
         self.n_updates += 1
+        if z >= STRONG_SIGMAS * self.search.sigma_m_gpm3:
+            p = self._plume
+            self.upstream_bound_m = min(self.upstream_bound_m, x * p.cos_d + y * p.sin_d)
         state = self._state
         if state[S_SUM_W] * state[S_SUM_W] < self._ess_min * state[S_SUM_W2]:
-            self._resample()
+            self.force_resample()
         return True
 
-    def _resample(self) -> None:
-        jitter_scales(self._theta, self._w, self.search.roughening, self._floor_sd, self._sd)
-        resample(self._theta, self._llh, self._w, self._rng, self._sd, self._bounds, self._parent, self._dup,
-                 self._theta_new, self._llh_new)
+    def force_resample(self) -> None:
+        """Resample the cloud now (:meth:`update` does when the ESS falls below the threshold); the
+        mission's warm-up uses it to load the resampling kernels before the search."""
+        self.kernel_beta = kernel_weights(self._logw, self._ess_min, self._kernel_w)
+        weighted_moments(self._theta, self._kernel_w, self._mean, self._cov)
+        factor = kernel_factor(self._cov, self._bandwidth)
+        bounded = math.isfinite(self.upstream_bound_m)
+        if bounded:
+            self._old_xy[:] = self._theta[:2]
+        resample(self._theta, self._llh, self._w, self._rng, self._shrink, self._mean, factor, self._bounds,
+                 self._parent, self._theta_new, self._llh_new)
+        if bounded:
+            p = self._plume
+            keep_upflow(self._theta, self._parent, self._old_xy, p.cos_d, p.sin_d, self.upstream_bound_m)
         self._plume.set_particles(self._theta)
         self._logw[:] = 0.0
         self._w[:] = 1.0

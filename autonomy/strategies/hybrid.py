@@ -27,7 +27,7 @@ import py_trees
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import composites, moves
 from autonomy.strategies.branches import declaration_branch, plume_search_branch, reactive_branch, recovery_branch
-from autonomy.strategies.leaves.decide import Decide, DeriveParameters, next_crossflow_sign
+from autonomy.strategies.leaves.decide import Decide, DeriveParameters, next_crossflow_sign, uncertainty_ratio
 from autonomy.strategies.leaves.perceive import OdourDetected
 from autonomy.strategies.moves import Point
 from autonomy.strategies.records import Behaviour
@@ -35,29 +35,37 @@ from autonomy.strategies.state import Move
 
 
 class SourceDirectedVector(Decide):
-    """v_e: towards the estimated source, ``source_step_sigmas`` x sigma_y long."""
+    """v_e: towards the estimated source, ``source_step_sigmas`` x sigma_y long. Not within theta_2 of the
+    estimate (FAILURE, so that the crossflow vector explores): there the agent has reached what v_e
+    aims at, and if the belief were converged the declaration would have been taken; with U_t > theta_1
+    and nothing left for Memory Recovery, steps towards the estimate would be metre-long shuffles on
+    the spot, each reading fed to the belief as if new (issue 15: hundreds of one-metre decisions)."""
 
     behaviour = Behaviour.SOURCE_DIRECTED
 
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
         super().__init__("Source-Directed Vector v_e", search, params, namespace=namespace)
 
-    def decide(self) -> Move:
-        p = self.parameters
-        goal, length, angle = moves.source_directed_goal(self.helm.position_m(), p.estimate_m, p.plume_width_m,
+    def decide(self) -> Move | None:
+        p, here = self.parameters, self.helm.position_m()
+        if moves.distance_m(here, p.estimate_m) < self.search.theta2_m:
+            return None
+        goal, length, angle = moves.source_directed_goal(here, p.estimate_m, p.plume_width_m,
                                                          self.search.flow_direction_rad, self.params)
         return Move((goal,), {"length_m": length, "angle_rad": angle, "plume_width_m": p.plume_width_m})
 
 
 class CrossflowVector(Decide):
-    """v_x: alpha_e +- gamma, alternating sides, as long as the distance to the farther estimated
-    plume boundary. A leg that would end outside the prior's crossflow band (the source lies in it, so
-    its plume does too) turns to the other side; if that side leaves the band as well, the leg is
-    shortened to end on the band's edge."""
+    """v_x: alpha_e +- gamma_t, alternating sides, as long as the distance to the farther estimated
+    plume boundary; gamma_t = ``crossflow_angle_deg`` at the first decision, narrowing with U_t / U_1
+    towards ``crossflow_angle_min_deg`` (the paper: wider deviations under high uncertainty, motion
+    increasingly source-directed as the belief converges). A leg that would end outside the prior's
+    crossflow band (the source lies in it, so its plume does too) turns to the other side; if that side
+    leaves the band as well, the leg is shortened to end on the band's edge."""
 
     behaviour = Behaviour.CROSSFLOW
     WRITES = (*Decide.WRITES, "state/crossflow_sign")
-    READS = (*Decide.READS, "state/crossflow_sign")
+    READS = (*Decide.READS, "state/crossflow_sign", "state/u1_m")
 
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
         super().__init__("Crossflow Vector v_x", search, params, namespace=namespace)
@@ -65,7 +73,7 @@ class CrossflowVector(Decide):
 
     def decide(self) -> Move:
         p, here = self.parameters, self.helm.position_m()
-        sign = next_crossflow_sign(self.bb.get("state/crossflow_sign"), here, p, self.search.flow_direction_rad)
+        sign = self.choose_sign(here)
         goal, length, angle = self._goal(here, sign)
         if self._outside_m(goal) > 0:
             other = self._goal(here, -sign)
@@ -78,9 +86,16 @@ class CrossflowVector(Decide):
         return Move((goal,), {"length_m": length, "angle_rad": angle, "sign": sign,
                               "far_edge_distance_m": p.far_edge_distance_m})
 
+    def choose_sign(self, here: Point) -> int:
+        """The side of this leg: the other side of the last one (the first: the farther boundary)."""
+        return next_crossflow_sign(self.bb.get("state/crossflow_sign"), here, self.parameters,
+                                   self.search.flow_direction_rad)
+
     def _goal(self, here: Point, sign: int) -> tuple[Point, float, float]:
-        return moves.crossflow_goal(here, self.parameters.estimate_m, self.parameters.far_edge_distance_m, sign,
-                                    self.search.flow_direction_rad, self.params)
+        p = self.parameters
+        gamma = moves.crossflow_angle_deg(uncertainty_ratio(p.uncertainty_m, self.bb.get("state/u1_m")), self.params)
+        return moves.crossflow_goal(here, p.estimate_m, p.far_edge_distance_m, sign, self.search.flow_direction_rad,
+                                    self.params, gamma)
 
     def _outside_m(self, point: Point) -> float:
         """How far ``point`` lies outside the crossflow band (0 inside)."""

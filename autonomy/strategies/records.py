@@ -38,6 +38,7 @@ class Trigger(enum.StrEnum):
     ARRIVAL = "arrival"  # the previous goal was reached
     DETECTION = "detection"  # the detection state changed and pre-empted the move
     TIMEOUT = "timeout"  # the previous goal was not reached in its time budget (mission clock)
+    WITHDRAWAL = "withdrawal"  # the belief diverged while the declaration ellipse was flown (Weighted)
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,12 @@ class Decision:
     def goal_m(self) -> tuple[float, float]:
         """The final waypoint of the decision."""
         return self.waypoints_m[-1]
+
+    def row(self) -> dict[str, Any]:
+        """The decision as ``decisions.jsonl`` and campaign records hold it (JSON-ready, floats exact)."""
+        return {"index": self.index, "time_s": self.time_s, "position_m": list(self.position_m),
+                "behaviour": str(self.behaviour), "trigger": str(self.trigger),
+                "waypoints_m": [list(w) for w in self.waypoints_m], "concentration_gpm3": self.concentration_gpm3}
 
 
 @dataclass(frozen=True)

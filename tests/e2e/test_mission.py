@@ -19,6 +19,7 @@ from pymavlink import mavutil
 
 from scenarios import catalog
 from sitl.transports import free_port
+from tests.support.fault_mission import check_readings
 
 pytestmark = pytest.mark.e2e
 SPEED = 10.0  # fast enough for CI, slow enough for MAVSDK's wall-clock timers (see README, SITL)
@@ -86,9 +87,12 @@ def _closest_approach_m(xy: list[tuple[float, float]], s: catalog.Scenario) -> f
     return min(math.hypot(x - s.source.x_m, y - s.source.y_m) for x, y in xy)
 
 
+# mondego flies Silkworm-Moth: since issue 15 (the belief regularised from its own cloud, no jitter floor)
+# Hybrid finds mondego's platform in ~60 % of seeds (docs/fidelity.md), and this test is about the SITL
+# path, the fence and the in-process comparison, which Silkworm-Moth (no belief) exercises the same way.
 @pytest.mark.timeout(900)  # a mission at 10x (up to 3 min of wall time), its compile and its in-process twin
 @pytest.mark.parametrize(("scenario", "strategy", "seed", "in_process"),
-                         [("mondego", "hybrid", 1, True), ("s1", "hybrid", 2, False),
+                         [("mondego", "silkworm", 1, True), ("s1", "hybrid", 2, False), ("s1", "weighted", 2, False),
                           ("s1", "policy:autonomy.strategies.policy:hybrid_switch", 2, False)])
 def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strategy, seed, in_process):
     s = catalog.load_scenario(scenario)
@@ -117,8 +121,15 @@ def test_sitl_mission_finds_the_source(sitl_factory, tmp_path, scenario, strateg
     if not in_process:  # compiled before the search (warm-up), not inside it (the paper's computation time)
         assert m["warmup_s"] > m["computation_time_s"], m
     assert m["sensor_stats"]["readings"] > 0 and m["sensor_stats"]["bad_lines"] == 0
-    for name in ("trajectory.png", "readings.png", "trajectory.csv", "samples.csv", "decisions.jsonl"):
+    for name in ("trajectory.png", "readings.png", "trajectory.csv", "samples.csv", "decisions.jsonl", "ticks.jsonl",
+                 "replay.json"):
         assert (mission_dir / name).stat().st_size > 0
+    check = check_readings(sitl.log, mission_dir, s.field.probe)  # every reading the SITL sent in the search
+    assert check.ok and check.kept > 0, check
+    # the boat's decisions re-derived from what it recorded it saw (osl replay)
+    from scenarios.cli import main
+
+    assert main(["replay", str(mission_dir)]) == 0
 
     # ground truth: the hull (0.8 m long) never enters the exclusion circle
     with (sitl.log / "truth.csv").open() as f:

@@ -16,7 +16,7 @@ S1_TEXT = (catalog.BUILTIN_DIR / "s1.toml").read_text()
 
 def test_builtin_catalog_has_the_paper_scenarios():
     ids = {s.id for s in catalog.list_scenarios()}
-    assert {"s1-v1", "s2-v1", "s3-v1", "mondego-v3"} <= ids
+    assert {"s1-v2", "s2-v2", "s3-v2", "mondego-v4"} <= ids
 
 
 def test_table1_values_reach_the_search_parameters():
@@ -34,15 +34,15 @@ def test_table1_values_reach_the_search_parameters():
 
 
 def test_mondego_describes_the_field_site():
-    s = catalog.load_scenario("mondego-v3")
+    s = catalog.load_scenario("mondego-v4")
     d = s.domain
     assert (d.x_max_m - d.x_min_m, d.y_max_m - d.y_min_m, d.depth_m) == (100.0, 60.0, 2.0)
     assert (s.flow.speed_min_mps, s.flow.speed_max_mps) == (1.0, 2.0)
     assert s.sensor.baseline_uScm == 45.0
     assert s.exclusion_radius_m == 2.0
     assert 35.0 <= s.source.x_m - s.start.x_m <= 45.0
-    assert s.search.likelihood == "gaussian" and s.search.sigma_m_gpm3 == 0.5  # matched to the site's readings
-    assert s.search.roughening_floor == 0.05  # keeps the sharp likelihood from emptying the cloud
+    assert s.search.likelihood == "gaussian" and s.search.sigma_m_gpm3 == 1.0  # matched to the site's readings
+    assert s.search.kernel_bandwidth == catalog.load_scenario("s1").search.kernel_bandwidth  # one rule everywhere
 
 
 def test_scenarios_are_frozen():
@@ -82,7 +82,7 @@ def test_wrong_type(tmp_path):
 
 
 def test_integer_field_refuses_a_float(tmp_path):
-    msg = _bad(tmp_path, S1_TEXT.replace("version = 1", "version = 1.5"))
+    msg = _bad(tmp_path, S1_TEXT.replace("version = 2", "version = 2.5"))
     assert "version: expected an integer" in msg
 
 
@@ -113,12 +113,12 @@ def test_name_must_match_file(tmp_path):
 
 def test_user_folder_adds_and_shadows(tmp_path):
     (tmp_path / "lake.toml").write_text(S1_TEXT.replace('name = "s1"', 'name = "lake"'))
-    (tmp_path / "s1.toml").write_text(S1_TEXT.replace("version = 1", "version = 2"))
+    (tmp_path / "s1.toml").write_text(S1_TEXT.replace("version = 2", "version = 3"))
     ids = {s.id for s in catalog.list_scenarios([tmp_path])}
-    assert {"lake-v1", "s1-v2", "s2-v1"} <= ids
-    assert catalog.load_scenario("s1", [tmp_path]).version == 2
-    with pytest.raises(ScenarioError, match="catalog holds 's1-v2'"):
-        catalog.load_scenario("s1-v1", [tmp_path])
+    assert {"lake-v2", "s1-v3", "s2-v2"} <= ids
+    assert catalog.load_scenario("s1", [tmp_path]).version == 3
+    with pytest.raises(ScenarioError, match="catalog holds 's1-v3'"):
+        catalog.load_scenario("s1-v2", [tmp_path])
 
 
 def test_unknown_scenario_lists_known():
@@ -134,7 +134,7 @@ def test_missing_folder(tmp_path):
 def test_env_var_folder(tmp_path, monkeypatch):
     (tmp_path / "lake.toml").write_text(S1_TEXT.replace('name = "s1"', 'name = "lake"'))
     monkeypatch.setenv(catalog.SCENARIO_PATH_ENV, str(tmp_path))
-    assert catalog.load_scenario("lake").id == "lake-v1"
+    assert catalog.load_scenario("lake").id == "lake-v2"
 
 
 def test_unknown_likelihood_is_refused(tmp_path):

@@ -30,6 +30,29 @@ class EllipseFlown(Condition):
                 and due.trigger in (Trigger.ARRIVAL, Trigger.TIMEOUT))
 
 
+class RefinedBeliefConverged(Condition):
+    """After the ellipse: the refined belief still meets the declaration condition, U_t < theta_1, and its
+    estimate still lies inside the ellipse just flown (the ellipse surrounded the source it refined). If
+    not, the ellipse's readings moved or widened the belief and the search goes on."""
+
+    READS = ("plan", "state/parameters")
+    PORTS = ("helm", "record")
+
+    def __init__(self, search: SearchParams, *, namespace: str = NAMESPACE) -> None:
+        super().__init__("Refined Belief Converged?", namespace=namespace)
+        self.search = search
+
+    def check(self) -> bool:
+        p: BeliefParameters = self.bb.get("state/parameters")
+        if not p.uncertainty_m < self.search.theta1_m:
+            return False
+        ellipse = self.record[self.bb.get("plan").decision].detail
+        along, across = moves.flow_coordinates((p.estimate_m[0] - ellipse["centre_x_m"],
+                                                p.estimate_m[1] - ellipse["centre_y_m"]),
+                                               self.search.flow_direction_rad)
+        return (along / ellipse["r_along_m"]) ** 2 + (across / ellipse["r_across_m"]) ** 2 <= 1.0
+
+
 class DeclareSource(OslBehaviour):
     """Declares the current estimate as the source (after the ellipse has refined the belief)."""
 
@@ -88,7 +111,8 @@ class DeclarationEllipse(Decide):
         r_across = max(self.params.ellipse_scale * across, self.params.ellipse_min_radius_m)
         waypoints = moves.ellipse_waypoints(p.estimate_m, r_along, r_across, phi, self.params.ellipse_points,
                                             self.helm.position_m())
-        return Move(waypoints, {"r_along_m": r_along, "r_across_m": r_across, "uncertainty_m": p.uncertainty_m})
+        return Move(waypoints, {"r_along_m": r_along, "r_across_m": r_across, "uncertainty_m": p.uncertainty_m,
+                                "centre_x_m": p.estimate_m[0], "centre_y_m": p.estimate_m[1]})
 
 
 class BeliefConverged(Condition):
