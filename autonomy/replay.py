@@ -33,7 +33,7 @@ from autonomy.exclusion import ExclusionZone
 from autonomy.field import load_field
 from autonomy.search import Outcome, Search, SearchResult, Truth
 from autonomy.strategies.mission import needs_belief
-from autonomy.tick_inputs import TICKS_FILE, ReplaySensor, ReplayVehicle, TickInputs
+from autonomy.tick_inputs import TICKS_FILE, ReplaySensor, ReplayVehicle, TickInputs, read_jsonl
 
 REPLAY_FILE = "replay.json"
 FIELD_DIR = "field"  # the copy of the field file flown, under its own name (its stem is its name)
@@ -191,17 +191,4 @@ def load_mission(folder: str | Path) -> Recorded:
 def read_decisions(path: str | Path) -> list[dict[str, Any]]:
     """The rows of a ``decisions.jsonl`` (a torn last line, from a log written as it goes, is dropped)."""
     path = Path(path)
-    if not path.exists():
-        return []
-    lines = path.read_text().splitlines()
-    rows = []
-    for number, line in enumerate(lines, start=1):
-        if not line.strip():
-            continue
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            if number == len(lines):
-                break
-            raise ValueError(f"{path}:{number}: not a JSON decision") from None
-    return rows
+    return [row for _, row in read_jsonl(path, "decision")] if path.exists() else []

@@ -31,7 +31,7 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from autonomy.ports import ConductivitySensor, Point, Sample, Vehicle, at_goal
 
@@ -78,25 +78,37 @@ class TickInputs:
     def load(cls, path: str | Path) -> TickInputs:
         """Read a ``ticks.jsonl``; a bad line is an error naming it (a torn last line is dropped)."""
         path = Path(path)
-        lines = path.read_text().splitlines()
         ticks = []
-        for number, line in enumerate(lines, start=1):
-            if not line.strip():
-                continue
+        for number, row in read_jsonl(path, "tick"):
             try:
-                row = json.loads(line)
                 if row["tick"] != len(ticks):
                     raise ValueError(f"tick {row['tick']} where tick {len(ticks)} was expected")
                 ticks.append(Tick(float(row["time_s"]), _point(row["position_m"]), tuple(
                     Sample(float(r["time_s"]), float(r["concentration_gpm3"]),
                            None if r["position_m"] is None else _point(r["position_m"])) for r in row["readings"])))
             except (ValueError, KeyError, TypeError) as exc:
-                if number == len(lines) and isinstance(exc, json.JSONDecodeError):  # written as it went, cut short
-                    break
-                raise ValueError(f"{path}:{number}: not a tick ({exc}): {line[:120]!r}") from None
+                raise ValueError(f"{path}:{number}: not a tick ({exc}): {str(row)[:120]}") from None
         if not ticks:
             raise ValueError(f"{path}: no ticks")
         return cls(ticks)
+
+
+def read_jsonl(path: Path, what: str) -> list[tuple[int, Any]]:
+    """(line number, value) of every non-blank line of a JSON-lines log written as it goes: a torn last
+    line (the process killed mid-write) is dropped; a line that is not JSON elsewhere is an error naming
+    it as ``what``."""
+    lines = path.read_text().splitlines()
+    rows = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            rows.append((number, json.loads(line)))
+        except json.JSONDecodeError:
+            if number == len(lines):
+                break
+            raise ValueError(f"{path}:{number}: not a JSON {what}: {line[:120]!r}") from None
+    return rows
 
 
 def _point(value) -> Point:
