@@ -73,6 +73,7 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
         transport = open_link(url, bind=bind)
         return FaultyLink(transport, name, injector, frontend.wall) if injector and faults.on_link(name) else transport
 
+    probe_log = None
     try:
         for i, url in enumerate(mavlink or []):
             name = f"api{i}" if i else "api"
@@ -87,9 +88,12 @@ def build_sitl(scenario: Scenario, *, seed: int = 0, speed: float = 1.0, mavlink
             ezo = EzoEc(read, default_interval_s=1.0 / scenario.field.probe.rate_hz, decimals=decimals)
             probe_log = ProbeLog(Path(log_dir) / "probe.csv") if log_dir is not None else None
             sensor = SensorBoard(open_sensor_port(sensor_out), ezo, injector, probe_log)
-    except OSError:
+    except OSError:  # a port that cannot be opened: close what was opened, logs included, and say so
         for link in frontend.links:
             link.transport.close()
+        for log in (probe_log, tlog, truth):
+            if log is not None:
+                log.close()
         raise
     if scenario_fence and scenario.platform is not None:
         p = scenario.platform

@@ -6,6 +6,7 @@ import csv
 import math
 import socket
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -223,3 +224,30 @@ def test_udpout_to_a_name_resolves_it_and_retries_when_it_does_not_resolve():
         assert link.peer is None
     finally:
         link.close()
+
+
+def test_a_probe_port_that_cannot_be_opened_closes_every_log_already_open(tmp_path, monkeypatch):
+    import io
+
+    import scenarios.sitl_app as sitl_app
+
+    opened = []
+    real_open = io.open
+
+    def tracking_open(*args, **kwargs):
+        f = real_open(*args, **kwargs)
+        opened.append(f)
+        return f
+
+    def refuse(spec):
+        raise OSError(f"cannot open {spec}")
+
+    monkeypatch.setattr(io, "open", tracking_open)  # pathlib opens through io.open
+    monkeypatch.setattr("builtins.open", tracking_open)
+    monkeypatch.setattr(sitl_app, "open_sensor_port", refuse)
+    with pytest.raises(OSError, match="cannot open tcp://127.0.0.1:0"):
+        build_sitl(MONDEGO, mavlink=["udpout://127.0.0.1:9"], sensor_out="tcp://127.0.0.1:0", log_dir=tmp_path)
+    logs = {"sitl.tlog", "truth.csv", "events.csv", "probe.csv"}
+    assert logs <= {p.name for p in tmp_path.iterdir()}
+    ours = [f for f in opened if isinstance(f.name, str) and Path(f.name).parent == tmp_path]
+    assert {Path(f.name).name for f in ours} == logs and all(f.closed for f in ours)
