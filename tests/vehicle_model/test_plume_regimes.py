@@ -17,11 +17,13 @@ from vehicle_model import plume as pl
 
 SECONDS = 600.0
 AXIS_M = (20.0, 50.0)  # the intermittency points downstream of the source, on the flow axis
+UPFLOW_M = (2.0, 5.0)  # points upflow of the source on the axis, where a Gaussian plume is zero
 
 
 @dataclass(frozen=True)
 class Regime:
     detect: dict[float, float]  # downstream distance (m) -> fraction of 2 Hz samples >= tau_d on the axis
+    upflow_detect: dict[float, float]  # the same upflow of the source (UPFLOW_M)
     start_detect: float  # the same at the agent's start pose
     meander_m: float  # sd over time of the filaments' mean crosswind position 45-55 m downstream
     centre_m: dict[float, float]  # time-averaged concentration: crosswind centre at 20 m and 50 m
@@ -34,8 +36,9 @@ def regime(name: str) -> Regime:
     rng = EpisodeSeed(2024, 0, 0).generator("plume")
     state = pl.spin_up(pl.init_plume(s.domain, s.source, s.flow, s.plume, rng), rng)
     ex, ey = math.cos(s.flow.direction_rad), math.sin(s.flow.direction_rad)
-    px = np.array([s.source.x_m + d * ex for d in AXIS_M] + [s.start.x_m])
-    py = np.array([s.source.y_m + d * ey for d in AXIS_M] + [s.start.y_m])
+    along = list(AXIS_M) + [-d for d in UPFLOW_M]
+    px = np.array([s.source.x_m + d * ex for d in along] + [s.start.x_m])
+    py = np.array([s.source.y_m + d * ey for d in along] + [s.start.y_m])
     ys = np.linspace(s.domain.y_min_m, s.domain.y_max_m, 161)
     samples, centroids, profile = [], [], np.zeros((len(AXIS_M), ys.size))
     for k in range(int(SECONDS * s.sensor.rate_hz)):
@@ -53,6 +56,7 @@ def regime(name: str) -> Regime:
     spread = np.sqrt((w * (ys - centre[:, None]) ** 2).sum(axis=1))
     return Regime(
         detect={d: float(hits[:, i].mean()) for i, d in enumerate(AXIS_M)},
+        upflow_detect={d: float(hits[:, len(AXIS_M) + i].mean()) for i, d in enumerate(UPFLOW_M)},
         start_detect=float(hits[:, -1].mean()),
         meander_m=float(np.std(centroids)),
         centre_m=dict(zip(AXIS_M, centre.tolist(), strict=True)),
@@ -83,6 +87,20 @@ def test_time_averaged_plume_is_centred_on_the_axis_and_widens_downstream(name, 
     for d in AXIS_M:
         assert abs(r.centre_m[d]) < tolerance * r.spread_m[d], (d, r.centre_m[d], r.spread_m[d])
     assert r.spread_m[50.0] > 1.2 * r.spread_m[20.0]
+
+
+def test_s3_filaments_diffuse_upflow_of_the_source_and_s1_ones_do_not():
+    """The filaments' centre walk (sigma_c, m/sqrt(s)) is a diffusivity D = sigma_c^2 / 2 against the mean
+    flow U: upflow of a continuous source the concentration falls as exp(-U d / D) / d. S1 and S2
+    (sigma_c = 0.5 at 1 m/s: D / U = 0.125 m) put nothing 2 m upflow; S3 (sigma_c = 2: D / U = 2 m) reaches
+    tau_d there 39 % of the time and 5 m upflow 14 % (seed 2024; in three other 600 s runs the mean
+    concentration fell from 9.7 to 1.2 g/m^3 between the two points, a ratio of 0.12 against the law's
+    exp(-1.5) 2/5 = 0.09). A Gaussian plume is zero upflow of its source, so the belief can explain those
+    readings only with a source farther upflow: every S3 failure of the belief strategies ends with its
+    estimate upflow of the source (docs/calibration.md, session 5)."""
+    s1, s3 = regime("s1").upflow_detect, regime("s3").upflow_detect
+    assert s1[2.0] == 0.0 and s1[5.0] == 0.0, s1
+    assert s3[2.0] > 0.15 and 0.0 < s3[5.0] < 0.5 * s3[2.0], s3
 
 
 @pytest.mark.parametrize("name", ["s1", "s2", "s3"])
