@@ -107,7 +107,7 @@ def add_worker(procs: Processes, address: str, index: int, log_dir: Path) -> Non
 
 def warm_up(client, spec: CampaignSpec) -> float:
     """Run one episode outside the campaign on every worker (its own seed); wall seconds."""
-    job = EpisodeJob(spec.scenarios[0], 0, spec.strategies[0], spec.mode, 0, spec.campaign_seed + 1)
+    job = EpisodeJob(spec.scenarios[0], 0, (spec.strategies[0],), spec.mode, 0, spec.campaign_seed + 1)
     t0 = time.perf_counter()
     futures = [client.submit(run_job, job, workers=[w], pure=False) for w in client.scheduler_info()["workers"]]
     client.gather(futures)

@@ -1,7 +1,7 @@
 """The worlds as Gymnasium environments: learn to switch on the very episodes ``osl run`` flies.
 
-``gymnasium.make("osl/S3-v1")`` (ids registered when this module is imported, one per catalog
-scenario and its version; ``...Motion-v1`` for the motion level) or ``OslEnv("s3", level=...)``:
+``gymnasium.make("osl/S3-v2")`` (ids registered when this module is imported, one per catalog
+scenario and its version; ``...Motion-v2`` for the motion level) or ``OslEnv("s3", level=...)``:
 
 - **decision level** (``osl/S1-v1``): at each decision the Hybrid's tree would hand to its Detection
   Switch, the agent picks a :class:`~autonomy.strategies.observation.Choice` — source-directed v_e,
@@ -226,7 +226,7 @@ def _as_policy_action(action: Any, level: str) -> Any:
 
 
 def env_id(scenario: catalog.Scenario, level: str = "decision") -> str:
-    """The registered id of ``scenario`` at ``level``: ``osl/S3-v1``, ``osl/S3Motion-v1``."""
+    """The registered id of ``scenario`` at ``level``, versioned as the scenario: ``osl/S3-v2``, ``osl/S3Motion-v2``."""
     name = scenario.name[:1].upper() + scenario.name[1:]
     return f"osl/{name}{'Motion' if level == 'motion' else ''}-v{scenario.version}"
 
