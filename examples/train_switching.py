@@ -1,6 +1,6 @@
 """Train a switching policy on the S1-S3 worlds with PPO, save it, and evaluate it beside H and F.
 
-    pip install -e '.[rl]'                       # stable-baselines3 (and torch)
+    pip install -e '.[rl]'                       # stable-baselines3 (torch's CPU build first: README, Train your own)
     nice python examples/train_switching.py --minutes 45 --runs 200
 
 1. **Train** (``--timesteps`` decisions, or until ``--minutes`` of wall time have passed, whichever comes
