@@ -3,7 +3,7 @@
 ``gymnasium.make("osl/S3-v2")`` (ids registered when this module is imported, one per catalog
 scenario and its version; ``...Motion-v2`` for the motion level) or ``OslEnv("s3", level=...)``:
 
-- **decision level** (``osl/S1-v1``): at each decision the Hybrid's tree would hand to its Detection
+- **decision level** (``osl/S1-v2``): at each decision the Hybrid's tree would hand to its Detection
   Switch, the agent picks a :class:`~autonomy.strategies.observation.Choice` — source-directed v_e,
   crossflow v_x, memory recovery, or declare the estimate — and the step runs the world and that
   behaviour until the next such decision (``Discrete(4)``). The parameters stay belief-derived as in

@@ -89,17 +89,17 @@ def test_time_averaged_plume_is_centred_on_the_axis_and_widens_downstream(name, 
     assert r.spread_m[50.0] > 1.2 * r.spread_m[20.0]
 
 
-def test_s3_filaments_diffuse_upflow_of_the_source_and_s1_ones_do_not():
+def test_s3_filaments_diffuse_upflow_of_the_source_and_s1_s2_ones_do_not():
     """The filaments' centre walk (sigma_c, m/sqrt(s)) is a diffusivity D = sigma_c^2 / 2 against the mean
     flow U: upflow of a continuous source the concentration falls as exp(-U d / D) / d. S1 and S2
     (sigma_c = 0.5 at 1 m/s: D / U = 0.125 m) put nothing 2 m upflow; S3 (sigma_c = 2: D / U = 2 m) reaches
-    tau_d there 39 % of the time and 5 m upflow 14 % (seed 2024; in three other 600 s runs the mean
-    concentration fell from 9.7 to 1.2 g/m^3 between the two points, a ratio of 0.12 against the law's
-    exp(-1.5) 2/5 = 0.09). A Gaussian plume is zero upflow of its source, so the belief can explain those
-    readings only with a source farther upflow: every S3 failure of the belief strategies ends with its
-    estimate upflow of the source (docs/calibration.md, session 5)."""
-    s1, s3 = regime("s1").upflow_detect, regime("s3").upflow_detect
+    tau_d there 39 % of the time and 5 m upflow 14 % (seed 2024). A Gaussian plume is zero upflow of its
+    source, so the belief can explain those readings only with a source farther upflow: of the S3 failures
+    of the belief strategies on campaign seed 2026, all but 4 end with the estimate upflow of the source
+    (docs/calibration.md, session 5)."""
+    s1, s2, s3 = (regime(n).upflow_detect for n in ("s1", "s2", "s3"))
     assert s1[2.0] == 0.0 and s1[5.0] == 0.0, s1
+    assert s2[2.0] == 0.0 and s2[5.0] == 0.0, s2
     assert s3[2.0] > 0.15 and 0.0 < s3[5.0] < 0.5 * s3[2.0], s3
 
 
