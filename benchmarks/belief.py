@@ -32,7 +32,9 @@ from dataclasses import replace
 import numpy as np
 
 from autonomy.belief import ParticleBelief, concentration, concentration_reference, summary
+from autonomy.belief.particle_filter import kernel_weights
 from autonomy.config import SearchParams
+from tests.support.kernel_reference import kernel_weights_bisection
 from tests.support.transects import zigzag  # the tests' transect, one definition
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
@@ -131,6 +133,9 @@ def main() -> None:
     np_us = min(_timed(lambda: numpy_moments(b), 50) for _ in range(args.repeats))
     print(f"summary (metrics) {best:6.1f} us = 1/{ref_us / best:,.0f} of the reference, {best / np_us:.2f}x its "
           f"moments alone in numpy ({np_us:.1f} us);  one decision = worst update + summary: {slowest + best:6.1f} us")
+    kernel_us, bisection_us = resampling_exponent(n, args.repeats)
+    print(f"resampling's tempering exponent (kernel_weights, log-weights of sd 3): {kernel_us:6.1f} us, the plain "
+          f"bisection it reproduces bit for bit {bisection_us:6.1f} us ({bisection_us / kernel_us:.1f}x)")
     # a field mission: the paper's 156 s at 2 Hz, 16 decisions
     n_updates = int(156.07 * 2)
     mission_s = (n_updates * mean_100 + PAPER_DECISIONS * best) * 1e-6
@@ -145,6 +150,19 @@ def main() -> None:
               f"update {'met' if update_ok else 'not met'} (worst stream {slowest:.1f} us vs "
               f"{TARGET_UPDATE_US * factor:.1f}), summary {'met' if summary_ok else 'not met'} ({best:.1f} us vs "
               f"{TARGET_SUMMARY_US * factor:.1f})")
+
+
+def resampling_exponent(n: int, repeats: int) -> tuple[float, float]:
+    """Processor time (us) of ``kernel_weights`` and of the tests' plain bisection, which evaluates every
+    one of its 40 steps, on the same log-weights (a cloud a reading left with an ESS of a few dozen)."""
+    logw = np.random.default_rng(5).normal(0.0, 3.0, n)
+    out = np.empty(n)
+    ess_min = 0.5 * n
+    kernel_weights(logw, ess_min, out)
+    kernel_weights_bisection(logw, ess_min, out)
+    fast = min(_timed(lambda: kernel_weights(logw, ess_min, out), 20) for _ in range(repeats))
+    plain = min(_timed(lambda: kernel_weights_bisection(logw, ess_min, out), 20) for _ in range(repeats))
+    return fast, plain
 
 
 def _timed(f: callable, k: int) -> float:

@@ -245,33 +245,116 @@ def systematic_parents(w: np.ndarray, u: float, parent: np.ndarray) -> None:
         parent[m] = j
 
 
+KERNEL_BISECTION_STEPS = 40
+"""Steps of the bisection for the tempering exponent: ``beta`` to 2^-39 of (0, 1)."""
+_ROOT_MARGIN = 1e-10
+"""How close (in ``log ESS``, so relative) to the target the tempered weights of a bisection point must come
+before :func:`kernel_weights` computes them exactly instead of deciding by the located root: 50 times the
+worst rounding of either way of summing 5000 positive terms."""
+
+
+@njit(cache=True, error_model="numpy")
+def tempered_sums(logw: np.ndarray, top: float, beta: float, out: np.ndarray) -> tuple[float, float]:
+    """``out = exp(beta (logw - top))`` (libm's ``exp``, summed in order) and its sum and sum of squares."""
+    s1 = 0.0
+    s2 = 0.0
+    for i in range(logw.shape[0]):
+        v = math.exp(beta * (logw[i] - top))
+        out[i] = v
+        s1 += v
+        s2 += v * v
+    return s1, s2
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _tempered_fast(logw: np.ndarray, top: float, beta: float, out: np.ndarray) -> None:
+    """``out = exp(beta (logw - top))`` by :func:`exp_inline` (vectorised; its rounding trick must not be
+    compiled with ``reassoc``, hence a loop of its own)."""
+    for i in range(logw.shape[0]):
+        out[i] = exp_inline(beta * (logw[i] - top))
+
+
+@njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz", "contract"})
+def _log_ess_and_slope(logw: np.ndarray, top: float, v: np.ndarray) -> tuple[float, float]:
+    """``log ESS`` of the weights ``v`` = ``exp(beta (logw - top))`` and its derivative in ``beta``:
+    ``2 log s1 - log s2`` and ``2 (m1 / s1 - m2 / s2)``, ``m`` the sums weighted by ``logw - top``."""
+    s1 = 0.0
+    s2 = 0.0
+    m1 = 0.0
+    m2 = 0.0
+    for i in range(logw.shape[0]):
+        vi = v[i]
+        dv = (logw[i] - top) * vi if vi > 0.0 else 0.0  # a log-weight of -inf: no weight, no moment
+        s1 += vi
+        s2 += vi * vi
+        m1 += dv
+        m2 += dv * vi
+    return 2.0 * math.log(s1) - math.log(s2), 2.0 * (m1 / s1 - m2 / s2)
+
+
+@njit(cache=True, error_model="numpy")
+def ess_root(logw: np.ndarray, top: float, ess_min: float, scratch: np.ndarray) -> tuple[float, float]:
+    """The ``beta`` in (0, 1) at which the tempered weights have an effective sample size of ``ess_min``
+    (Newton's method on ``log ESS``, which falls with ``beta``, safeguarded by bisection; the caller knows
+    ``ESS(1) < ess_min <= ESS(0) = N``), and a margin: the bisection points farther than it from the root
+    are on the side of it that the exact sums would put them. A margin of ``inf`` if it did not converge.
+    ``scratch`` (N,) is overwritten."""
+    target = math.log(ess_min)
+    a, b = 0.0, 1.0
+    beta = 0.5
+    for _ in range(100):
+        _tempered_fast(logw, top, beta, scratch)
+        h, g = _log_ess_and_slope(logw, top, scratch)
+        h -= target
+        if h > 0.0:
+            a = beta
+        else:
+            b = beta
+        step = beta - h / g if g < 0.0 else math.nan
+        if not (a < step < b):
+            step = 0.5 * (a + b)
+        moved = abs(step - beta)
+        beta = step
+        if g < 0.0 and moved <= 1e-3 * _ROOT_MARGIN / -g:
+            return beta, _ROOT_MARGIN / -g + moved
+        if b - a <= 1e-16:
+            break
+    return beta, math.inf
+
+
 @njit(cache=True, error_model="numpy")
 def kernel_weights(logw: np.ndarray, ess_min: float, out: np.ndarray) -> float:
     """The weights the regularisation kernel's covariance is taken with: ``exp(beta (logw - max))``, with
     ``beta`` = 1 when those weights have an effective sample size of at least ``ess_min``, else the
-    largest ``beta`` in (0, 1) that gives them that many (bisection): when one reading left nearly all
-    the weight on a few particles, their own covariance is ~0, and the kernel is instead as wide as the
-    cloud was with that reading's weight flattened. Returns ``beta``."""
-    n = logw.shape[0]
+    largest ``beta`` in (0, 1) that gives them that many, to 2^-39 (a bisection of
+    ``KERNEL_BISECTION_STEPS`` steps): when one reading left nearly all the weight on a few particles, their
+    own covariance is ~0, and the kernel is instead as wide as the cloud was with that reading's weight
+    flattened. Returns ``beta``.
+
+    The bisection's answer is that of evaluating the tempered sums exactly (:func:`tempered_sums`) at every
+    step, but most steps are decided by where the root lies (:func:`ess_root`, a few vectorised passes):
+    only a point within the root's margin, where the rounding of the sums could tip the comparison, is
+    evaluated exactly, which leaves 5-8 exact passes of 41 (the tests check the two against each other)."""
     top = logw.max()
-    lo, hi, beta = 0.0, 1.0, 1.0
-    for _ in range(40):
-        s1 = 0.0
-        s2 = 0.0
-        for i in range(n):
-            v = math.exp(beta * (logw[i] - top))
-            out[i] = v
-            s1 += v
-            s2 += v * v
-        if s1 * s1 >= ess_min * s2:
-            if beta == hi:
-                return beta
+    s1, s2 = tempered_sums(logw, top, 1.0, out)
+    if s1 * s1 >= ess_min * s2:
+        return 1.0
+    root, margin = ess_root(logw, top, ess_min, out)
+    lo, hi = 0.0, 1.0
+    for _ in range(KERNEL_BISECTION_STEPS - 1):
+        beta = 0.5 * (lo + hi)
+        if beta < root - margin:
+            ok = True
+        elif beta > root + margin:
+            ok = False
+        else:
+            s1, s2 = tempered_sums(logw, top, beta, out)
+            ok = s1 * s1 >= ess_min * s2
+        if ok:
             lo = beta
         else:
             hi = beta
-        beta = 0.5 * (lo + hi)
-    for i in range(n):
-        out[i] = math.exp(lo * (logw[i] - top))
+    tempered_sums(logw, top, lo, out)
     return lo
 
 

@@ -407,3 +407,68 @@ def test_float32_model_keeps_the_float64_weights_and_resampling_decisions():
     assert n_dense > 100 and n_decisions > 100
     assert worst_w < 1e-4  # measured 9e-6
     assert worst_parents <= 5  # of 5000; measured 1
+
+
+def _hard_log_weights(rng: np.random.Generator, n: int) -> list[np.ndarray]:
+    """Log-weight vectors of every shape a reading leaves: narrow and wide spreads, heavy tails, one or a
+    few particles holding the weight, ties, weights of exactly 0 (-inf) and an offset far from 0."""
+    cases = []
+    for scale in (0.05, 0.5, 2.0, 10.0, 100.0, 1e4):
+        cases.append(rng.normal(0.0, scale, n))
+        cases.append(-rng.exponential(scale, n))
+        cases.append(-scale * rng.standard_cauchy(n) ** 2)
+    few = np.full(n, -50.0)
+    few[:3] = (0.0, -0.5, -1.0)
+    cases.append(few)
+    ties = np.where(rng.random(n) < 0.3, 0.0, -4.0)
+    cases.append(ties)
+    dead = rng.normal(0.0, 3.0, n)
+    dead[rng.random(n) < 0.2] = -np.inf
+    cases.append(dead)
+    cases.append(rng.normal(0.0, 3.0, n) + 1e5)
+    return cases
+
+
+def test_kernel_weights_are_the_plain_bisections_bit_for_bit():
+    from tests.support.kernel_reference import kernel_weights_bisection
+    rng = np.random.default_rng(40)
+    exact_passes = []
+    for n in (5000, 1000, 37):
+        for logw in _hard_log_weights(rng, n):
+            for ess_min in (0.5 * n, 0.1 * n, 0.9 * n):
+                out, ref = np.empty(n), np.empty(n)
+                beta = kernel_weights(logw, ess_min, out)
+                beta_ref, passes = kernel_weights_bisection(logw, ess_min, ref)
+                assert beta == beta_ref, (n, ess_min, beta, beta_ref)
+                np.testing.assert_array_equal(out, ref)
+                if beta < 1.0:
+                    exact_passes.append(passes)
+    assert len(exact_passes) > 100 and min(exact_passes) == 41  # the reference evaluates every step
+
+
+def test_kernel_weights_match_the_bisection_on_the_clouds_a_search_resamples(monkeypatch):
+    """Every resampling of beliefs fed a zig-zag through a Gaussian plume (strong and weak readings, the
+    tight sigma_m of the field and Table 1's), with the reference run on the same log-weights."""
+    from autonomy.belief import particle_filter as pf
+    from tests.support.kernel_reference import kernel_weights_bisection
+    from tests.support.transects import zigzag
+    seen = []
+
+    def both(logw, ess_min, out):
+        ref = np.empty_like(out)
+        beta_ref, _ = kernel_weights_bisection(logw, ess_min, ref)
+        beta = kernel_weights(logw, ess_min, out)
+        seen.append(beta)
+        assert beta == beta_ref
+        np.testing.assert_array_equal(out, ref)
+        return beta
+
+    monkeypatch.setattr(pf, "kernel_weights", both)
+    noise = np.random.default_rng(42)
+    for q, sigma in ((60.0, 10.0), (20.0, 10.0), (60.0, 0.5)):
+        b = ParticleBelief(replace(SEARCH, sigma_m_gpm3=sigma), rng=np.random.default_rng(41), **GEO)
+        truth = np.array([140.0, 2.0, q, 0.05, 0.02])
+        for x, y in zigzag():
+            z = max(float(concentration(x, y, truth, **FLOW, **GEO)[0]) + noise.normal(0.0, 0.2), 0.0)
+            b.update(x, y, z)
+    assert len(seen) > 20 and min(seen) < 1.0
