@@ -98,8 +98,9 @@ class StrategyParams:
                                    "crossflow_angle_deg: gamma fixed)", "deg", min=0, max=180)
     )
     contact_hold_s: float = field(
-        default=10.0, metadata=spec("contact with the plume lasts this long after the newest detection: a shorter "
-                                   "gap between detections is not a loss of contact", "s", min=0)
+        default=20.0, metadata=spec("contact with the plume lasts this long after the newest detection: a shorter "
+                                   "gap between detections is not a loss of contact (20 s: chosen on campaign seed 1 "
+                                   "from 0, 2, 5, 10, 20, 30 s; docs/calibration.md, session 6)", "s", min=0)
     )
     source_step_sigmas: float = field(
         default=3.0, metadata=spec("source-directed step l_e in estimated plume widths sigma_y", "", gt=0)
