@@ -73,7 +73,7 @@ def test_hybrid_preempts_the_move_on_every_change_of_detection_state():
 
 def test_hybrid_holds_contact_through_gaps_shorter_than_contact_hold_s():
     params = StrategyParams()  # the default hold
-    agent, sensor = KinematicAgent(70.0, 0.0), ScriptedSensor()
+    agent, sensor = KinematicAgent(70.0, 0.0, speed_mps=0.1), ScriptedSensor()  # slow: no leg ends within the hold
     belief = ParticleBelief(SEARCH, rng=np.random.default_rng(7), **GEOMETRY)
     craft(belief, (100.0, 0.0), (6.0, 3.0))
     mission = Mission("hybrid", agent, sensor, belief, SEARCH, params)
