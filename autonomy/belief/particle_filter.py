@@ -247,10 +247,16 @@ def systematic_parents(w: np.ndarray, u: float, parent: np.ndarray) -> None:
 
 KERNEL_BISECTION_STEPS = 40
 """Steps of the bisection for the tempering exponent: ``beta`` to 2^-39 of (0, 1)."""
-_ROOT_MARGIN = 1e-10
-"""How close (in ``log ESS``, so relative) to the target the tempered weights of a bisection point must come
-before :func:`kernel_weights` computes them exactly instead of deciding by the located root: 50 times the
-worst rounding of either way of summing 5000 positive terms."""
+_EPS = 2.220446049250313e-16
+
+
+@njit(cache=True)
+def root_margin(n: int) -> float:
+    """How close (in ``log ESS``, so relative) to the target the tempered weights of a bisection point must come
+    before :func:`kernel_weights` computes them exactly instead of deciding by the located root: 20 times the
+    worst rounding of ``log ESS`` from sums of ``n`` positive terms in either order (``n eps`` in each sum,
+    ``3 n eps`` in ``2 log s1 - log s2``), at least 1e-13. 6.7e-11 for N = 5000."""
+    return max(60.0 * n * _EPS, 1e-13)
 
 
 @njit(cache=True, error_model="numpy")
@@ -300,6 +306,7 @@ def ess_root(logw: np.ndarray, top: float, ess_min: float, scratch: np.ndarray) 
     are on the side of it that the exact sums would put them. A margin of ``inf`` if it did not converge.
     ``scratch`` (N,) is overwritten."""
     target = math.log(ess_min)
+    tolerance = root_margin(logw.shape[0])
     a, b = 0.0, 1.0
     beta = 0.5
     for _ in range(100):
@@ -315,8 +322,8 @@ def ess_root(logw: np.ndarray, top: float, ess_min: float, scratch: np.ndarray) 
             step = 0.5 * (a + b)
         moved = abs(step - beta)
         beta = step
-        if g < 0.0 and moved <= 1e-3 * _ROOT_MARGIN / -g:
-            return beta, _ROOT_MARGIN / -g + moved
+        if g < 0.0 and moved <= 1e-3 * tolerance / -g:
+            return beta, tolerance / -g + moved
         if b - a <= 1e-16:
             break
     return beta, math.inf
