@@ -3,11 +3,17 @@
 Filaments (puffs) are released at the source at a Poisson rate ``n``, each carrying
 ``Q / n`` grams, at a uniformly random instant within the step. Each is carried by the local
 water velocity (:func:`vehicle_model.flow.current_at`: the Farrell field slowed near the
-banks) plus a centre-relative random walk of intensity ``sigma_c`` (``sigma_c sqrt(dt)`` per
-step, so statistics do not depend on the step); its depth random-walks with ``sigma_z`` and
-sinks at ``sinking_speed_mps``, reflected at the surface and at the river bed; its squared
-radius grows as ``R^2 += gamma dt``. Filaments leaving the domain are removed and their mass
-booked as ``removed_g``.
+banks) plus a centre-relative random walk of intensity ``sigma_c`` (a displacement of standard
+deviation ``sigma_c sqrt(dt)`` per step, so statistics do not depend on the step); its depth
+random-walks with ``sigma_z`` and sinks at ``sinking_speed_mps``, reflected at the surface and
+at the river bed; its squared radius grows as ``R^2 += gamma dt``. Filaments leaving the domain
+are removed and their mass booked as ``removed_g``.
+
+The walk's increments are uniform on ``[-sqrt(3), sqrt(3)]`` standard deviations rather than
+Gaussian: the simplified weak Euler scheme (Kloeden and Platen 1992, section 14.1), which keeps the
+mean and variance of every step and so the walk's law over many steps (the sum of ``k`` steps has
+excess kurtosis ``-1.2 / k``: -0.12 after 1 s at dt = 0.1 s), at a third of the cost of normal
+draws, which were 40 % of a step (``docs/fidelity.md``, 5.1).
 
 The concentration at a point is the sum of the filaments' 3-D Gaussians
 
@@ -22,9 +28,8 @@ below ``exp(-LN_CUT)`` of the peak; horizontally a filament counts within
 The state is a frozen dataclass of read-only structure-of-arrays; :func:`step` returns a
 new state and never modifies its input. Kernels are numba ``njit``. A step's random numbers
 come from the numpy ``Generator`` passed in, in a fixed documented order, so a seed gives the
-same plume bit for bit; numpy draws them in bulk just before the kernel (numba would draw
-the same numbers, but has no fast path for a ``Generator`` argument: handing one over cost
-a tenth of a step).
+same plume bit for bit; numpy draws them in bulk just before the kernel (numba has no fast
+path for a ``Generator`` argument: handing one over cost a tenth of a step).
 """
 
 from __future__ import annotations
@@ -89,17 +94,20 @@ def init_plume(domain: Domain, source: Source, flow_params: FlowParams, plume_pa
 def step(state: PlumeState, dt_s: float, rng: np.random.Generator) -> PlumeState:
     """Advance filaments and flow by ``dt_s`` (filaments move in the flow at the start of the step).
 
-    Draws, in order: the number of new filaments (Poisson), per live filament 2 normals
-    (x, y) and one more for depth when ``sigma_z > 0``, per new filament a uniform (its
-    release instant) and the same normals, then the flow's draws (:func:`flow.step_flow`).
+    Draws, in order: the number of new filaments ``k`` (Poisson); one block of uniforms in [0, 1):
+    2 per live filament (the x and y increments) and one more for depth when ``sigma_z > 0``, the
+    same for each new filament, then the ``k`` release instants; then the flow's 16 normals
+    (:func:`flow.step_flow`).
     """
     f, p = state.flow, state.params
     c = _constants(state, dt_s)
     mean_u, mean_v = flow_mod.mean_velocity(f.params, f.time_s + dt_s, f.swing_phase_rad)
-    n_new, walk, ages, new_walk, flow_normals = _draws(rng, c.mean_new, state.x_m.size, c.normals_per_filament)
+    n_new = int(rng.poisson(c.mean_new))
+    uniforms = rng.random(c.walks_per_filament * (state.x_m.size + n_new) + n_new)
+    flow_normals = rng.standard_normal(2 * flow_mod.N_CHANNELS)
     filaments, n_live, uv, noise = _step_kernel(
         state.x_m, state.y_m, state.depth_m, state.r2_m2, f.u_mps, f.v_mps, f.noise, mean_u, mean_v,
-        c.filaments, c.flow, walk, ages, new_walk, flow_normals)
+        c.filaments, c.flow, n_new, uniforms, flow_normals)
     if n_live > p.max_filaments:
         raise RuntimeError(
             f"{n_live} live filaments exceed plume.max_filaments = {p.max_filaments}; raise it "
@@ -114,33 +122,6 @@ def step(state: PlumeState, dt_s: float, rng: np.random.Generator) -> PlumeState
     )
 
 
-def _draws(rng: np.random.Generator, mean_new: float, n_live: int, per_filament: int):
-    """The step's random numbers in the order of :func:`step`'s docstring, drawn by numpy.
-
-    numpy's bulk ``standard_normal(n)`` gives the same numbers as ``n`` single draws, and numba's
-    ``Generator`` methods reproduce numpy's, so this is the stream a kernel drawing one number
-    at a time would see; drawing here spares the kernel numba's slow ``Generator`` argument.
-    Returns (new filaments, live walk, release ages (fractions of the step), new walk, the flow's
-    normals).
-    """
-    n_new = int(rng.poisson(mean_new))
-    flow_normals = 2 * flow_mod.N_CHANNELS
-    if n_new == 0:
-        both = rng.standard_normal(per_filament * n_live + flow_normals)
-        return 0, both[:-flow_normals], _NO_DRAWS, _NO_DRAWS, both[-flow_normals:]
-    walk = rng.standard_normal(per_filament * n_live)
-    ages = np.empty(n_new)
-    new_walk = np.empty(per_filament * n_new)
-    for j in range(n_new - 1):
-        ages[j] = rng.random()
-        new_walk[per_filament * j:per_filament * (j + 1)] = rng.standard_normal(per_filament)
-    ages[-1] = rng.random()
-    tail = rng.standard_normal(per_filament + flow_normals)
-    new_walk[-per_filament:] = tail[:per_filament]
-    return n_new, walk, ages, new_walk, tail[per_filament:]
-
-
-_NO_DRAWS = flow_mod.freeze(np.empty(0))
 
 
 class _Constants(NamedTuple):
@@ -149,7 +130,7 @@ class _Constants(NamedTuple):
     filaments: tuple  # the scalar arguments of _move_filaments after the arrays
     flow: tuple  # phi, chol, dt, the two half-diffusivities, dx, dy (see flow.flow_step_inputs)
     mean_new: float  # mean number of filaments released per step
-    normals_per_filament: int  # x, y and, with a vertical walk, depth
+    walks_per_filament: int  # increments per filament and step: x, y and, with a vertical walk, depth
 
 
 _CONSTANTS: dict[tuple, tuple] = {}
@@ -174,7 +155,7 @@ def _constants(state: PlumeState, dt_s: float) -> _Constants:
                    p.vertical_spread_m_per_sqrt_s, p.sinking_speed_mps, p.growth_m2ps),
         flow=flow_inputs[3:5] + flow_inputs[7:],
         mean_new=p.filament_rate_hz * dt_s,
-        normals_per_filament=3 if p.vertical_spread_m_per_sqrt_s > 0.0 else 2,
+        walks_per_filament=3 if p.vertical_spread_m_per_sqrt_s > 0.0 else 2,
     )
     if len(_CONSTANTS) >= 64:
         _CONSTANTS.clear()
@@ -245,14 +226,14 @@ def _reflect(z, depth):
 
 
 @njit(cache=True)
-def _step_kernel(x, y, z, r2, u, v, noise, mean_u, mean_v, filament_constants, flow_constants,
-                 walk, ages, new_walk, flow_normals):
+def _step_kernel(x, y, z, r2, u, v, noise, mean_u, mean_v, filament_constants, flow_constants, n_new,
+                 uniforms, flow_normals):
     """One plume step in one call: the filaments in the flow at the start of the step, then the flow.
 
     Returns the filaments as one (4, n) array (x, y, depth, R^2; the first ``n_live`` columns
     are live), u and v as one (2, nx, ny) array, and the noise state.
     """
-    filaments, n_live = _move_filaments(x, y, z, r2, u, v, *filament_constants, walk, ages, new_walk)
+    filaments, n_live = _move_filaments(x, y, z, r2, u, v, *filament_constants, n_new, uniforms)
     phi, chol, dt, dif_x, dif_y, dx, dy = flow_constants
     u1, v1, noise1 = flow_step_kernel(u, v, noise, phi, chol, mean_u, mean_v, dt, dif_x, dif_y, dx, dy,
                                       flow_normals)
@@ -262,27 +243,31 @@ def _step_kernel(x, y, z, r2, u, v, noise, mean_u, mean_v, filament_constants, f
     return filaments, n_live, uv, noise1
 
 
-@njit(cache=True)
+_UNIFORM_SPAN = 2.0 * math.sqrt(3.0)
+"""Width of the uniform increment of unit variance: ``span * (U - 1/2)``, U uniform in [0, 1)."""
+
+
+@njit(cache=True, fastmath={"arcp", "contract"})
 def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, y_mid, half_width, bank_fraction, x1, y1, depth,
-                    src_x, src_y, src_z, r0_sq, dt, sigma_c, sigma_z, w_sink, gamma, walk_normals, ages, new_normals):
-    """Move the live filaments and release ``ages.size`` new ones; normals are consumed in order
-    (x, y and, when ``sigma_z > 0``, depth per filament), ``ages`` are uniforms in [0, 1)."""
-    n_new = ages.size
+                    src_x, src_y, src_z, r0_sq, dt, sigma_c, sigma_z, w_sink, gamma, n_new, uniforms):
+    """Move the live filaments and release ``n_new`` new ones, consuming ``uniforms`` in the order of
+    :func:`step`'s docstring: each increment is ``sigma sqrt(t) * span * (U - 1/2)`` (mean 0, variance
+    ``sigma^2 t``). ``arcp``: the grid's divisions become multiplications by reciprocals."""
     n = x.size
     out = np.empty((4, n + n_new))
     ox, oy, oz, orr = out[0], out[1], out[2], out[3]
-    walk = sigma_c * math.sqrt(dt)
-    walk_z = sigma_z * math.sqrt(dt)
+    walk = sigma_c * math.sqrt(dt) * _UNIFORM_SPAN
+    walk_z = sigma_z * math.sqrt(dt) * _UNIFORM_SPAN
     k = 0
     w = 0
     for i in range(n):
         u, v = bilinear(ug, vg, x[i], y[i], x0, y0, dx, dy, y_mid, half_width, bank_fraction)
-        xi = x[i] + u * dt + walk * walk_normals[w]
-        yi = y[i] + v * dt + walk * walk_normals[w + 1]
+        xi = x[i] + u * dt + walk * (uniforms[w] - 0.5)
+        yi = y[i] + v * dt + walk * (uniforms[w + 1] - 0.5)
         w += 2
         zi = z[i] + w_sink * dt
         if sigma_z > 0.0:
-            zi += walk_z * walk_normals[w]
+            zi += walk_z * (uniforms[w] - 0.5)
             w += 1
         if x0 <= xi <= x1 and y0 <= yi <= y1:
             ox[k] = xi
@@ -291,16 +276,16 @@ def _move_filaments(x, y, z, r2, ug, vg, x0, y0, dx, dy, y_mid, half_width, bank
             orr[k] = r2[i] + gamma * dt
             k += 1
     u_src, v_src = bilinear(ug, vg, src_x, src_y, x0, y0, dx, dy, y_mid, half_width, bank_fraction)
-    w = 0
+    ages = uniforms[uniforms.size - n_new:]
     for j in range(n_new):
         age = ages[j] * dt
-        root = math.sqrt(age)
-        xi = src_x + u_src * age + sigma_c * root * new_normals[w]
-        yi = src_y + v_src * age + sigma_c * root * new_normals[w + 1]
+        root = math.sqrt(age) * _UNIFORM_SPAN
+        xi = src_x + u_src * age + sigma_c * root * (uniforms[w] - 0.5)
+        yi = src_y + v_src * age + sigma_c * root * (uniforms[w + 1] - 0.5)
         w += 2
         zi = src_z + w_sink * age
         if sigma_z > 0.0:
-            zi += sigma_z * root * new_normals[w]
+            zi += sigma_z * root * (uniforms[w] - 0.5)
             w += 1
         if x0 <= xi <= x1 and y0 <= yi <= y1:
             ox[k] = xi

@@ -321,7 +321,10 @@ def test_sigterm_shuts_down_cleanly_and_closes_the_logs(sitl):
     with (Path(sitl.log_dir) / "truth.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert len(rows) > 100 and rows[-1]["mode"] == "HOLD"
-    assert all(outside_fence(float(r["x_m"]), float(r["y_m"])) for r in rows)  # the hull never entered one
+    # armed, the hull never entered one (disarmed, from test_disarm on, it drifts with the river, which may
+    # carry it through a circle: no autopilot can hold a boat without thrust)
+    armed = [r for r in rows if r["armed"] == "1"]
+    assert len(armed) > 100 and all(outside_fence(float(r["x_m"]), float(r["y_m"])) for r in armed)
     assert max(float(r["x_m"]) for r in rows) >= UPSTREAM[0] - NAV_ACC_RAD
 
 

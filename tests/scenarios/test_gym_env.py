@@ -157,10 +157,12 @@ def test_the_reward_is_swappable():
 def test_an_episode_that_ends_before_its_first_decision(tmp_path):
     text = catalog.scenario_path("s1").read_text()
     s = catalog.load_scenario("s1")
-    # start on the source: the plume search passes over it at once
+    assert s.field.pass_radius_m > 1.5 and abs(s.flow.direction_rad - np.pi) < 1e-9  # the flow runs towards -x
+    # start 1.5 m upflow of the source, inside its 2 m pass radius, where no filament reaches the probe:
+    # the plume search passes over the source before any reading can trigger a decision, whatever the seed
     start = text.index("[start]")
     end = text.index("\n[", start + 1) if "\n[" in text[start + 1:] else len(text)
-    text = text[:start] + f"[start]\nx_m = {s.source.x_m + 0.1}\ny_m = {s.source.y_m}\n" + text[end:]
+    text = text[:start] + f"[start]\nx_m = {s.source.x_m + 1.5}\ny_m = {s.source.y_m}\n" + text[end:]
     (tmp_path / "s1.toml").write_text(text)
     env = OslEnv(str(tmp_path / "s1.toml"))
     obs, info = env.reset(seed=0)

@@ -76,12 +76,17 @@ def reflect(z, depth):
 
 
 def step_filaments(state, dt, rng):
-    """One plume step of the filaments (flow untouched): (x, y, depth, r2, n_new, n_removed)."""
+    """One plume step of the filaments (flow untouched): (x, y, depth, r2, n_new, n_removed).
+
+    The increments are uniform with the variance of the Gaussian walk (sigma^2 t): one block of
+    uniforms, live filaments' increments first, then the new filaments', then their release instants."""
     p, s, d, f = state.params, state.source, state.domain, state.flow
     n_new = rng.poisson(p.filament_rate_hz * dt)
     n = state.n_filaments
     ncols = 3 if p.vertical_spread_m_per_sqrt_s > 0 else 2
-    xi = rng.standard_normal((n, ncols))
+    block = rng.random(ncols * (n + n_new) + n_new)
+    unit = math.sqrt(12.0) * (block[:ncols * (n + n_new)].reshape(n + n_new, ncols) - 0.5)  # mean 0, variance 1
+    xi, xi_new, ages = unit[:n], unit[n:], block[ncols * (n + n_new):] * dt
     u, v = water_velocity(f, state.x_m, state.y_m)
     walk = p.centre_spread_m_per_sqrt_s * math.sqrt(dt)
     x = state.x_m + u * dt + walk * xi[:, 0]
@@ -91,19 +96,14 @@ def step_filaments(state, dt, rng):
         z = z + p.vertical_spread_m_per_sqrt_s * math.sqrt(dt) * xi[:, 2]
     r2 = state.r2_m2 + p.growth_m2ps * dt
     us, vs = water_velocity(f, np.array([s.x_m]), np.array([s.y_m]))
-    new = []
-    for _ in range(n_new):
-        age = rng.random() * dt
-        root = math.sqrt(age)
-        nx_ = s.x_m + us[0] * age + p.centre_spread_m_per_sqrt_s * root * rng.standard_normal()
-        ny_ = s.y_m + vs[0] * age + p.centre_spread_m_per_sqrt_s * root * rng.standard_normal()
-        nz_ = s.depth_m + p.sinking_speed_mps * age
-        if ncols == 3:
-            nz_ += p.vertical_spread_m_per_sqrt_s * root * rng.standard_normal()
-        new.append((nx_, ny_, nz_, p.initial_radius_sq_m2 + p.growth_m2ps * age))
-    if new:
-        nx_, ny_, nz_, nr_ = (np.array(c) for c in zip(*new, strict=True))
-        x, y, z, r2 = (np.concatenate(pair) for pair in ((x, nx_), (y, ny_), (z, nz_), (r2, nr_)))
+    root = np.sqrt(ages)
+    nx_ = s.x_m + us[0] * ages + p.centre_spread_m_per_sqrt_s * root * xi_new[:, 0]
+    ny_ = s.y_m + vs[0] * ages + p.centre_spread_m_per_sqrt_s * root * xi_new[:, 1]
+    nz_ = s.depth_m + p.sinking_speed_mps * ages
+    if ncols == 3:
+        nz_ = nz_ + p.vertical_spread_m_per_sqrt_s * root * xi_new[:, 2]
+    nr_ = p.initial_radius_sq_m2 + p.growth_m2ps * ages
+    x, y, z, r2 = (np.concatenate(pair) for pair in ((x, nx_), (y, ny_), (z, nz_), (r2, nr_)))
     keep = (x >= d.x_min_m) & (x <= d.x_max_m) & (y >= d.y_min_m) & (y <= d.y_max_m)
     return x[keep], y[keep], reflect(z[keep], d.depth_m), r2[keep], n_new, int((~keep).sum())
 

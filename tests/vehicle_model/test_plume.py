@@ -88,7 +88,9 @@ def test_concentration_matches_bruteforce_reference():
     got = pl.concentration_at(state, qx, qy, qz)
     want = ref.concentration(state, qx, qy, qz)
     assert want.max() > 10.0
-    np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-9 * want.max())
+    # the kernel drops terms below exp(-LN_CUT) ~ 1e-8 of a filament's peak: at a point in the tail of a
+    # compact filament that is a few 1e-7 of the point's value
+    np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-9 * want.max())
     scalar = pl.concentration_at(state, float(qx[0]), float(qy[0]), float(qz[0]))
     assert isinstance(scalar, float) and scalar == pytest.approx(got[0], rel=1e-14)
     line = pl.concentration_at(state, np.linspace(100, 139, 40)[:, None], np.zeros(3), 0.5)
@@ -149,18 +151,41 @@ def test_random_walk_statistics_in_a_uniform_flow():
     plume = dataclasses.replace(PLUME, filament_rate_hz=40.0, centre_spread_m_per_sqrt_s=1.5,
                                 vertical_spread_m_per_sqrt_s=0.0, sinking_speed_mps=0.0)
     source = Source(280.0, 0.0, 0.5, 1.0)
-    state = developed(seconds=120.0, flow=flow, plume=plume, domain=wide, source=source)
-    age = (state.r2_m2 - plume.initial_radius_sq_m2) / plume.growth_m2ps
+    states = [developed(seed, seconds=120.0, flow=flow, plume=plume, domain=wide, source=source) for seed in (1, 2, 3)]
+    x, y = (np.concatenate([getattr(s, name) for s in states]) for name in ("x_m", "y_m"))
+    age = (np.concatenate([s.r2_m2 for s in states]) - plume.initial_radius_sq_m2) / plume.growth_m2ps
     for lo, hi in ((10, 20), (40, 60), (90, 110)):
         sel = (age > lo) & (age < hi)
         a = age[sel]
-        assert sel.sum() > 300
-        along = (source.x_m - state.x_m[sel]) - 1.2 * a
-        cross = state.y_m[sel] - source.y_m
+        assert sel.sum() > 1000  # the variance's standard error: 1.5^2 sqrt(2 / n) < 4.5 %
+        along = (source.x_m - x[sel]) - 1.2 * a
+        cross = y[sel] - source.y_m
         assert abs(along.mean()) < 4 * 1.5 * math.sqrt(a.mean() / sel.sum())
         assert np.var(cross / np.sqrt(a)) == pytest.approx(1.5**2, rel=0.15)
         assert np.var(along / np.sqrt(a)) == pytest.approx(1.5**2, rel=0.15)
-    np.testing.assert_array_equal(state.depth_m, 0.5)
+    for s in states:
+        np.testing.assert_array_equal(s.depth_m, 0.5)
+
+
+def test_a_step_of_the_walk_has_the_gaussian_mean_and_variance_and_is_bounded():
+    """The simplified weak Euler scheme: each increment is uniform on +-sqrt(3) sigma_c sqrt(dt)."""
+    wide = Domain(0.0, 400.0, -200.0, 200.0, 3.0)
+    flow = dataclasses.replace(FLOW, noise_gain=0.0, bank_slowdown_fraction=0.0, speed_mps=1.0)
+    plume = dataclasses.replace(PLUME, filament_rate_hz=40.0, centre_spread_m_per_sqrt_s=2.0,
+                                vertical_spread_m_per_sqrt_s=0.3, sinking_speed_mps=0.0)
+    domain = dataclasses.replace(wide, depth_m=1000.0)  # no reflection within a step
+    source = Source(380.0, 0.0, 500.0, 1.0)
+    rng = np.random.default_rng(5)
+    before = pl.advance(pl.init_plume(domain, source, flow, plume, rng), 100.0, rng)
+    after = pl.step(before, 0.1, rng)
+    n = before.n_filaments  # the live filaments keep their order, the new ones are appended
+    assert after.n_filaments >= n > 3000
+    for got, sigma in ((after.y_m[:n] - before.y_m, 2.0), (after.depth_m[:n] - before.depth_m, 0.3)):
+        bound = math.sqrt(3.0) * sigma * math.sqrt(0.1)
+        assert np.abs(got).max() <= bound
+        assert np.abs(got).max() > 0.98 * bound
+        assert abs(got.mean()) < 4 * sigma * math.sqrt(0.1 / n)
+        assert np.var(got) == pytest.approx(sigma**2 * 0.1, rel=0.06)
 
 
 def test_same_seed_same_plume_bit_for_bit():

@@ -1,9 +1,9 @@
 """The plume's bits are pinned: campaign results stay valid across speed-ups.
 
-The hashes were recorded with the kernels as they were before the plume was optimised
-(commit edf2f8c). A change that alters the random stream (which draws, their order, their
-sizes) or the arithmetic of a step changes them; such a change also changes every recorded
-episode, so it must not be taken silently.
+The hashes were recorded when the walk's increments became uniform (session 7; from commit edf2f8c
+to 18dbc4b they were Gaussian, and the hashes began 4ef06372 and b2349a9b). A change that alters the
+random stream (which draws, their order, their sizes) or the arithmetic of a step changes them; such a
+change also changes every recorded episode, so it must not be taken silently.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from vehicle_model import plume as pl
 # then one shortened step of 0.037 s (advance's last step); the generator's next double and the concentration
 # along the source's axis at three depths are hashed too.
 PINNED = {
-    "s3": "4ef06372c2e279831aee138e68f16739ccf39d05a71640630706b1ba5383f232",
-    "mondego": "b2349a9bf9c7fddfeb3f03157d58d58a143285be6ec4d7ad8e3b64565cc909d1",
+    "s3": "12d99a613d388fd7bdb674c869071e4d857721e952f38c464b4ef56eb9660672",
+    "mondego": "a10265d2966723bec4713f81db3106b70855cf451a2e99c27886d6157b8ca261",
 }
 PINNED_STEPS = 1500
 
