@@ -432,6 +432,15 @@ class AutopilotLogic:
             self._battery_level_reported = 1
             self._emit("battery_low", f"battery low: {remaining:.0%} remaining", "warning")
 
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    def position_m(self) -> tuple[float, float]:
+        """The hull's local position (x east, y north, m): the one ``status()`` reports, without building it."""
+        x, y, _ = self._pose()
+        return x, y
+
     def _status(self, *, heading_rad: float, vx: float, vy: float, yaw_rate: float, volts: float, amps: float,
                 energy_wh: float, thrust_left: float, thrust_right: float) -> Status:
         x, y, _ = self._pose()

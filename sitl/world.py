@@ -144,7 +144,7 @@ class World:
 
     def move(self, ticks: int) -> None:
         """Step the vehicle ``ticks`` physics ticks in the river as it is (no plume step in between)."""
-        if self.mooring.moored and self.autopilot.status().armed:
+        if self.mooring.moored and self.autopilot.armed:
             self.mooring.moored = False  # armed since the last step: cast off
         self.autopilot.step(ticks * self.tick_s)
         self.ticks += ticks
@@ -156,10 +156,11 @@ class World:
             self._sample()
 
     def _sample(self) -> None:
-        st = self.autopilot.status()
-        self.concentration_gpm3 = self.river.concentration_gpm3(st.x_m, st.y_m, self.probe_depth_m)
+        x_m, y_m = self.autopilot.position_m()
+        self.concentration_gpm3 = self.river.concentration_gpm3(x_m, y_m, self.probe_depth_m)
         self.probe.expose(self.time_s, self.concentration_gpm3)
         if self.truth is not None:
+            st = self.autopilot.status()
             u, v = self.river.current_at(self.time_s, st.x_m, st.y_m)
             gx, gy = st.goal if st.goal is not None else (math.nan, math.nan)
             self.truth.row((f"{self.time_s:.2f}", f"{st.x_m:.3f}", f"{st.y_m:.3f}", f"{st.heading_rad:.4f}",
