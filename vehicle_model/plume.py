@@ -122,8 +122,6 @@ def step(state: PlumeState, dt_s: float, rng: np.random.Generator) -> PlumeState
     )
 
 
-
-
 class _Constants(NamedTuple):
     """What a step needs besides the state; the same every step of one configuration and dt."""
 

@@ -1,7 +1,7 @@
 """The plume's bits are pinned: campaign results stay valid across speed-ups.
 
-The hashes were recorded when the walk's increments became uniform (session 7; from commit edf2f8c
-to 18dbc4b they were Gaussian, and the hashes began 4ef06372 and b2349a9b). A change that alters the
+The hashes were recorded when the walk's increments became uniform (commit d93e680; from commit
+edf2f8c to b75900a they were Gaussian, and the hashes began 4ef06372 and b2349a9b). A change that alters the
 random stream (which draws, their order, their sizes) or the arithmetic of a step changes them; such a
 change also changes every recorded episode, so it must not be taken silently.
 """
