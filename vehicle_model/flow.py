@@ -80,8 +80,18 @@ class FlowState:
 
 def freeze(a: np.ndarray) -> np.ndarray:
     """Make ``a`` read-only (states are immutable) and return it."""
-    a.flags.writeable = False
+    a.setflags(write=False)  # a third cheaper than setting ``a.flags.writeable``
     return a
+
+
+def assemble(cls: type, **fields):
+    """An instance of the frozen dataclass ``cls`` with ``fields``, which must be all of its fields: the
+    steps' hot path. The generated ``__init__`` sets each field by ``object.__setattr__`` (3.5 us for
+    ``PlumeState``'s 11, 1.9 us this way; a plume step builds two states). Equal to ``cls(**fields)``
+    (``tests/vehicle_model/test_plume.py`` checks a stepped state against its constructor)."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
 
 
 def noise_std_mps(flow: FlowParams) -> float:
@@ -168,8 +178,8 @@ def flow_step_inputs(state: FlowState, dt_s: float) -> tuple:
 
 
 def flow_state_after(state: FlowState, dt_s: float, u: np.ndarray, v: np.ndarray, noise: np.ndarray) -> FlowState:
-    return FlowState(state.time_s + dt_s, freeze(u), freeze(v), freeze(noise), state.swing_phase_rad,
-                     state.domain, state.params)
+    return assemble(FlowState, time_s=state.time_s + dt_s, u_mps=freeze(u), v_mps=freeze(v), noise=freeze(noise),
+                    swing_phase_rad=state.swing_phase_rad, domain=state.domain, params=state.params)
 
 
 def velocity_at(state: FlowState, x_m, y_m):

@@ -113,13 +113,13 @@ def step(state: PlumeState, dt_s: float, rng: np.random.Generator) -> PlumeState
             f"{n_live} live filaments exceed plume.max_filaments = {p.max_filaments}; raise it "
             "(or lower plume.filament_rate_hz)")
     flow_mod.freeze(filaments)
-    x, y, z, r2 = filaments[:, :n_live]
     m = state.filament_mass_g
     n_out = state.x_m.size + n_new - n_live
-    return PlumeState(
-        state.time_s + dt_s, flow_mod.flow_state_after(f, dt_s, uv[0], uv[1], noise),
-        x, y, z, r2, state.released_g + n_new * m, state.removed_g + n_out * m, m, state.source, p,
-    )
+    return flow_mod.assemble(
+        PlumeState, time_s=state.time_s + dt_s, flow=flow_mod.flow_state_after(f, dt_s, uv[0], uv[1], noise),
+        x_m=filaments[0, :n_live], y_m=filaments[1, :n_live], depth_m=filaments[2, :n_live],
+        r2_m2=filaments[3, :n_live], released_g=state.released_g + n_new * m,
+        removed_g=state.removed_g + n_out * m, filament_mass_g=m, source=state.source, params=p)
 
 
 class _Constants(NamedTuple):

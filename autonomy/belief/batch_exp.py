@@ -1,4 +1,4 @@
-"""A vectorisable ``exp`` for numba kernels.
+"""A vectorisable ``exp`` for numba kernels (and the normal distribution's CDF built on it).
 
 numba calls libm's scalar ``exp`` (no SVML here, nor on the boat's ARM board): about 5 ns each,
 10-50 ns when the result is tiny, and it keeps LLVM from vectorising the loop around it.
@@ -20,7 +20,10 @@ results below ``exp(EXP_FLUSH) ~ 3e-261`` are returned as exactly 0 (no subnorma
 arithmetic is slow), ``x > 709.78`` gives ``inf`` and NaN gives 0. :func:`exp_batch` applies it to an
 array in place. :func:`exp32_inline` is the same construction in float32 (degree 6, 8 lanes per AVX2
 instruction, within 2 float32 ulp, flushed to 0 below ``exp(EXP32_FLUSH)``), for the plume model's dense
-pass (:func:`autonomy.belief.dense32.plume_dense32`).
+pass (:func:`autonomy.belief.dense32.plume_dense32`). :func:`normal_cdf_inline` is Phi(x) by W. J. Cody's
+rational approximations of ``erfc`` (Math. Comp. 23, 1969, as in SPECFUN's CALERF) with :func:`exp_inline`,
+branch-free, to an absolute error of a few 1e-16: about a sixth of the cost of a loop over libm's ``erf``
+(~30 ns each here), for Infotaxis' reading bins (:mod:`autonomy.strategies.infotaxis`).
 """
 
 from __future__ import annotations
@@ -150,3 +153,89 @@ def exp32_batch(x: np.ndarray, n: int) -> None:
     """``x[:n] = exp(x[:n])`` in place for a float32 array, by :func:`exp32_inline`."""
     for i in range(n):
         x[i] = exp32_inline(x[i])
+
+
+# --------------------------------------------------------------------------- the normal CDF
+
+# W. J. Cody (1969), "Rational Chebyshev approximations for the error function", Math. Comp. 23, 631-637,
+# the coefficients of SPECFUN's CALERF: erf(a) = a P1(a^2) / Q1(a^2) for a <= 0.5; erfc(a) = exp(-a^2)
+# P2(a) / Q2(a) for 0.5 < a <= 4; erfc(a) = exp(-a^2) / a (1/sqrt(pi) - z P3(z) / Q3(z)), z = 1/a^2, beyond.
+# Highest degree first, for Horner; each Q has a leading coefficient of 1.
+_ERF_P1 = (1.85777706184603153e-1, 3.16112374387056560e00, 1.13864154151050156e02, 3.77485237685302021e02,
+           3.20937758913846947e03)
+_ERF_Q1 = (2.36012909523441209e01, 2.44024637934444173e02, 1.28261652607737228e03, 2.84423683343917062e03)
+_ERFC_P2 = (2.15311535474403846e-8, 5.64188496988670089e-1, 8.88314979438837594e00, 6.61191906371416295e01,
+            2.98635138197400131e02, 8.81952221241769090e02, 1.71204761263407058e03, 2.05107837782607147e03,
+            1.23033935479799725e03)
+_ERFC_Q2 = (1.57449261107098347e01, 1.17693950891312499e02, 5.37181101862009858e02, 1.62138957456669019e03,
+            3.29079923573345963e03, 4.36261909014324716e03, 3.43936767414372164e03, 1.23033935480374942e03)
+_ERFC_P3 = (1.63153871373020978e-2, 3.05326634961232344e-1, 3.60344899949804439e-1, 1.25781726111229246e-1,
+            1.60837851487422766e-2, 6.58749161529837803e-4)
+_ERFC_Q3 = (2.56852019228982242e00, 1.87295284992346725e00, 5.27905102951428412e-1, 6.05183413124413191e-2,
+            2.33520497626869185e-3)
+_INV_SQRT_PI = 0.56418958354775628695
+_INV_SQRT2 = 0.7071067811865476
+_ERFC_CAP = 27.0  # erfc(27) < 1e-318: beyond, a is capped (the result is 0 to double precision anyway)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, inline="always")
+def erfc_abs_inline(a: float) -> float:
+    """``erfc(a)`` for ``a >= 0`` (relative error ~1e-16 where it is not 0), all three of Cody's ranges
+    computed and one selected, so that a loop around it vectorises."""
+    a = min(a, _ERFC_CAP)
+    s = a * a
+    p = _ERF_P1[0] * s + _ERF_P1[1]
+    p = p * s + _ERF_P1[2]
+    p = p * s + _ERF_P1[3]
+    p = p * s + _ERF_P1[4]
+    q = s + _ERF_Q1[0]
+    q = q * s + _ERF_Q1[1]
+    q = q * s + _ERF_Q1[2]
+    q = q * s + _ERF_Q1[3]
+    small = 1.0 - a * p / q
+    p = _ERFC_P2[0] * a + _ERFC_P2[1]
+    p = p * a + _ERFC_P2[2]
+    p = p * a + _ERFC_P2[3]
+    p = p * a + _ERFC_P2[4]
+    p = p * a + _ERFC_P2[5]
+    p = p * a + _ERFC_P2[6]
+    p = p * a + _ERFC_P2[7]
+    p = p * a + _ERFC_P2[8]
+    q = a + _ERFC_Q2[0]
+    q = q * a + _ERFC_Q2[1]
+    q = q * a + _ERFC_Q2[2]
+    q = q * a + _ERFC_Q2[3]
+    q = q * a + _ERFC_Q2[4]
+    q = q * a + _ERFC_Q2[5]
+    q = q * a + _ERFC_Q2[6]
+    q = q * a + _ERFC_Q2[7]
+    g = exp_inline(-s)
+    middle = g * p / q
+    z = 1.0 / max(s, 1.0)  # the tail's formula holds for a > 4; the max keeps its lanes finite below 1
+    p = _ERFC_P3[0] * z + _ERFC_P3[1]
+    p = p * z + _ERFC_P3[2]
+    p = p * z + _ERFC_P3[3]
+    p = p * z + _ERFC_P3[4]
+    p = p * z + _ERFC_P3[5]
+    q = z + _ERFC_Q3[0]
+    q = q * z + _ERFC_Q3[1]
+    q = q * z + _ERFC_Q3[2]
+    q = q * z + _ERFC_Q3[3]
+    q = q * z + _ERFC_Q3[4]
+    tail = g * (_INV_SQRT_PI - z * p / q) / max(a, 1.0)
+    return small if a <= 0.5 else (middle if a <= 4.0 else tail)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, inline="always")
+def normal_cdf_inline(x: float) -> float:
+    """Phi(x), the standard normal CDF, to an absolute error of a few 1e-16 (``erfc`` of ``|x| / sqrt 2``,
+    reflected for ``x > 0``)."""
+    half = 0.5 * erfc_abs_inline(abs(x) * _INV_SQRT2)
+    return 1.0 - half if x > 0.0 else half
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def normal_cdf_batch(x: np.ndarray, out: np.ndarray) -> None:
+    """``out[i] = Phi(x[i])`` by :func:`normal_cdf_inline`."""
+    for i in range(x.size):
+        out[i] = normal_cdf_inline(x[i])

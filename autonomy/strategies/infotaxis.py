@@ -22,6 +22,7 @@ import numpy as np
 import py_trees
 from numba import njit
 
+from autonomy.belief.batch_exp import normal_cdf_inline
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import composites, moves
 from autonomy.strategies.branches import declaration_branch, plume_search_branch, reactive_branch
@@ -42,23 +43,27 @@ def source_cells(xy: np.ndarray, cell_m: float) -> tuple[np.ndarray, int]:
     return cells.astype(np.int64), int(cells.max()) + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _expected_entropy(conc: np.ndarray, weights: np.ndarray, found: np.ndarray, cells: np.ndarray, n_cells: int,
                       edges: np.ndarray, sigma: float) -> float:
-    n_out = edges.size + 1
+    n, n_out = conc.size, edges.size + 1
+    mass = np.empty(n)  # w_i (1 - f_i): a found particle (or one of no weight) reads nothing
+    for i in range(n):
+        mass[i] = 0.0 if found[i] or weights[i] <= 0.0 else weights[i]
     acc = np.zeros((n_out, n_cells))
-    scale = 1.0 / (sigma * math.sqrt(2.0))
-    for i in range(conc.size):
-        w = weights[i]
-        if found[i] or w <= 0.0:
-            continue
-        c = cells[i]
-        below = 0.0
-        for k in range(n_out - 1):
-            cdf = 0.5 * (1.0 + math.erf((edges[k] - conc[i]) * scale))
-            acc[k, c] += w * (cdf - below)
-            below = cdf
-        acc[n_out - 1, c] += w * (1.0 - below)
+    inv_sigma = 1.0 / sigma
+    below = np.zeros(n)  # P(reading < edges[k - 1] | theta_i)
+    cdf = np.empty(n)
+    for k in range(n_out - 1):
+        for i in range(n):  # vectorised: the normal CDF is plain arithmetic
+            cdf[i] = normal_cdf_inline((edges[k] - conc[i]) * inv_sigma)
+        row = acc[k]
+        for i in range(n):
+            row[cells[i]] += mass[i] * (cdf[i] - below[i])
+        below, cdf = cdf, below
+    row = acc[n_out - 1]
+    for i in range(n):
+        row[cells[i]] += mass[i] * (1.0 - below[i])
     total = 0.0
     for k in range(n_out):
         z = 0.0
@@ -77,7 +82,9 @@ def expected_entropy(conc: np.ndarray, weights: np.ndarray, found: np.ndarray, c
                      edges: np.ndarray, sigma_m_gpm3: float) -> float:
     """Expected entropy (nats) of the source-position marginal after one reading at a candidate whose
     predicted concentrations per particle are ``conc``; ``found`` marks particles within theta_2.
-    Cost: ``len(edges)`` erf per particle and one log per occupied (outcome, cell) pair."""
+    Cost: ``len(edges)`` normal CDFs per particle (:func:`autonomy.belief.batch_exp.normal_cdf_inline`, in
+    vectorised loops: ~5 ns each, against ~30 for libm's ``erf``) and one log per occupied (outcome, cell)
+    pair."""
     return float(_expected_entropy(np.ascontiguousarray(conc, dtype=np.float64),
                                    np.ascontiguousarray(weights, dtype=np.float64),
                                    np.ascontiguousarray(found, dtype=np.bool_), cells, n_cells,

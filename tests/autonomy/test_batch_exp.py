@@ -1,12 +1,13 @@
-"""exp_batch / exp_inline: the vectorisable exp against numpy's, including its edges."""
+"""exp_batch / exp_inline: the vectorisable exp against numpy's, including its edges; the normal CDF against scipy's."""
 
 from __future__ import annotations
 
 from decimal import Decimal, localcontext
 
 import numpy as np
+from scipy.special import ndtr
 
-from autonomy.belief.batch_exp import EXP32_FLUSH, EXP_FLUSH, EXP_POLY, exp32_batch, exp_batch
+from autonomy.belief.batch_exp import EXP32_FLUSH, EXP_FLUSH, EXP_POLY, exp32_batch, exp_batch, normal_cdf_batch
 
 
 def _exp(x: np.ndarray) -> np.ndarray:
@@ -63,3 +64,30 @@ def test_float32_exp_within_two_ulp_flushes_and_overflows():
     edge = np.array([EXP32_FLUSH, -87.0, -1e30, -np.inf, np.nan, 88.8, 1e30, np.inf], dtype=np.float32)
     exp32_batch(edge, edge.size)
     assert np.array_equal(edge[:5], np.zeros(5)) and np.all(np.isposinf(edge[5:]))
+
+
+def _cdf(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float64)
+    out = np.empty_like(x)
+    normal_cdf_batch(x, out)
+    return out
+
+
+def test_normal_cdf_matches_scipy_in_absolute_and_relative_terms():
+    rng = np.random.default_rng(0)
+    # every range of Cody's approximation (|x| / sqrt 2 at 0.5 and 4) and both sides of each boundary
+    joins = (np.sqrt(2.0) * np.array([0.5, 4.0])[:, None] + np.array([-1e-12, 0.0, 1e-12])).ravel()
+    x = np.concatenate([np.linspace(-38.0, 38.0, 1_000_001), rng.normal(0.0, 3.0, 300_000), joins])
+    x = np.concatenate([x, -x])
+    got, ref = _cdf(x), ndtr(x)
+    assert np.max(np.abs(got - ref)) <= 2 * np.finfo(float).eps  # 4.4e-16 absolute: what bin probabilities need
+    tail = (ref > 1e-250) & (x < 0)
+    assert np.max(np.abs(got[tail] / ref[tail] - 1)) < 5e-15  # and the small values are accurate too
+
+
+def test_normal_cdf_edges():
+    got = _cdf(np.array([0.0, -0.0, np.inf, -np.inf, -40.0, 40.0, np.nan]))
+    assert got[:6].tolist() == [0.5, 0.5, 1.0, 0.0, 0.0, 1.0]
+    assert np.isnan(got[6])
+    x = np.linspace(-8.0, 8.0, 100_001)
+    assert np.all(np.diff(_cdf(x)) >= 0.0)  # monotone, also across the ranges' joins

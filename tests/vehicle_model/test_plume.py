@@ -236,6 +236,15 @@ def test_steps_are_pure_and_state_is_read_only():
         assert not a.flags.writeable
     with pytest.raises(ValueError):
         nxt.x_m[0] = 0.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        nxt.time_s = 0.0
+    # the step assembles its states without the dataclass __init__: each must equal its constructor's
+    for stepped in (nxt, nxt.flow):
+        built = type(stepped)(**{f.name: getattr(stepped, f.name) for f in dataclasses.fields(stepped)})
+        assert set(vars(stepped)) == set(vars(built))
+        for f in dataclasses.fields(stepped):
+            a, b = getattr(stepped, f.name), getattr(built, f.name)
+            assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b
 
 
 def test_advance_and_spin_up_land_on_time():
