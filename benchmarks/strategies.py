@@ -4,7 +4,9 @@ steady Gaussian plume (Q = 200 g/s, the agent 80 m downflow and 10 m aside, 0.5 
 
 Prints per world and strategy: episodes that reached or declared the source, mean search time and
 travelled distance, decisions after the plume search, processor time per decision (median, 95th
-percentile, max) and per tick (belief update included), and the wall time of the batch.
+percentile, max) and per tick (belief update included), and the wall time of the batch. Then
+Infotaxis' expected-entropy kernel alone (one candidate: N = 5000 particles over Table 1's prior, 8 reading
+bins, 1 m cells), beside the libm-``erf`` loop it replaced and the numpy/scipy reference, in the same run.
 Run: python -m benchmarks.strategies [episodes]
 """
 
@@ -18,7 +20,8 @@ import numpy as np
 
 from autonomy.belief.particle_filter import ParticleBelief  # noqa: E402
 from autonomy.config import SearchParams, StrategyParams  # noqa: E402
-from autonomy.strategies import Behaviour, Mission  # noqa: E402
+from autonomy.strategies import Behaviour, Mission, infotaxis  # noqa: E402
+from tests.support.infotaxis_reference import expected_entropy_libm, expected_entropy_reference
 from tests.support.strategy import (
     IntermittentPlume,
     KinematicAgent,
@@ -56,6 +59,36 @@ def run(strategy: str, episodes: int, gaps: float) -> None:
           f"{statistics.mean(per_tick):8.3f} {wall:7.1f}")
 
 
+def best_us(fn, repeats: int = 5, n: int = 20) -> float:
+    """The best of ``repeats`` means over ``n`` calls, in microseconds of this thread's processor time."""
+    fn()
+    means = []
+    for _ in range(repeats):
+        t = time.thread_time()
+        for _ in range(n):
+            fn()
+        means.append((time.thread_time() - t) / n * 1e6)
+    return min(means)
+
+
+def expected_entropy_kernel() -> None:
+    belief = ParticleBelief(SEARCH, rng=np.random.default_rng(0), **GEOMETRY)
+    particles, weights = belief.particles, belief.weights
+    params = StrategyParams()
+    cells, n_cells = infotaxis.source_cells(particles[:, :2], params.infotaxis_cell_m)
+    edges = infotaxis.outcome_edges(SEARCH, params.infotaxis_outcomes)
+    x, y = 100.0, 2.0  # a candidate inside the prior: some particles upflow of it, most downflow
+    conc = belief.predict(x, y, particles)
+    found = np.hypot(particles[:, 0] - x, particles[:, 1] - y) < SEARCH.theta2_m
+    args = (conc, weights, found, cells, n_cells, edges, SEARCH.sigma_m_gpm3)
+    ours, libm = best_us(lambda: infotaxis.expected_entropy(*args)), best_us(lambda: expected_entropy_libm(*args))
+    ref = best_us(lambda: expected_entropy_reference(*args), n=3)
+    print(f"\nInfotaxis expected entropy, one candidate (N = {conc.size}, {edges.size + 1} bins, {n_cells} cells): "
+          f"{ours:6.0f} us; the libm-erf loop it replaced {libm:6.0f} us ({libm / ours:.1f}x), the numpy/scipy "
+          f"reference {ref:6.0f} us ({ref / ours:.1f}x); values agree to "
+          f"{abs(infotaxis.expected_entropy(*args) / expected_entropy_libm(*args) - 1):.0e}")
+
+
 def main(episodes: int) -> None:
     for name, gaps in (("steady", 0.0), ("patchy (40 % of readings lost)", 0.4)):
         print(f"\n{name} plume, {episodes} episodes each")
@@ -63,6 +96,7 @@ def main(episodes: int) -> None:
               f"{'p95':>8s} {'max':>8s} {'ms/tick':>8s} {'wall s':>7s}")
         for strategy in ("hybrid", "fast_cognitive", "infotaxis", "silkworm"):
             run(strategy, episodes, gaps)
+    expected_entropy_kernel()
 
 
 if __name__ == "__main__":

@@ -4,27 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.stats import norm
 
 from autonomy.config import SearchParams
 from autonomy.strategies import infotaxis
+from tests.support.infotaxis_reference import expected_entropy_libm, expected_entropy_reference
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
-
-
-def expected_entropy_reference(conc, weights, found, cells, n_cells, edges, sigma):
-    bounds = np.concatenate([[-np.inf], edges, [np.inf]])
-    total = 0.0
-    for k in range(len(bounds) - 1):
-        p = norm.cdf((bounds[k + 1] - conc) / sigma) - norm.cdf((bounds[k] - conc) / sigma)
-        u = weights * (~found) * p
-        z = u.sum()
-        if z <= 0:
-            continue
-        mass = np.bincount(cells, weights=u, minlength=n_cells) / z
-        mass = mass[mass > 0]
-        total += z * -(mass * np.log(mass)).sum()
-    return total
 
 
 def random_case(rng, n=400):
@@ -46,6 +31,9 @@ def test_kernel_matches_the_reference(seed, n_outcomes):
     got = infotaxis.expected_entropy(conc, weights, found, cells, n_cells, edges, SEARCH.sigma_m_gpm3)
     want = expected_entropy_reference(conc, weights, found, cells, n_cells, edges, SEARCH.sigma_m_gpm3)
     assert got == pytest.approx(want, rel=1e-10)
+    # and the libm-erf loop it replaced, to the rounding of the two normal CDFs (a few 1e-16 each)
+    libm = expected_entropy_libm(conc, weights, found, cells, n_cells, edges, SEARCH.sigma_m_gpm3)
+    assert got == pytest.approx(libm, rel=1e-13)
 
 
 def test_an_uninformative_reading_leaves_the_entropy_given_not_found():
