@@ -111,7 +111,7 @@ def main() -> None:
     z100, z20 = readings(path, 100.0), readings(path, 20.0)
     run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)  # load the kernels
     ref_b = ParticleBelief(params, rng=np.random.default_rng(0), **GEO)
-    ref_us = min(_timed(lambda: concentration_reference(100.0, 0.0, ref_b.particles, **FLOW, **GEO), 3)
+    ref_us = min(thread_us(lambda: concentration_reference(100.0, 0.0, ref_b.particles, **FLOW, **GEO), 3)
                  for _ in range(5))
     print(f"belief benchmark: N = {n}, one core, best of {args.repeats}; the numpy reference model takes "
           f"{ref_us:,.0f} us per reading in this run ({ref_us / REFERENCE_QUIET_US:.2f}x its quiet-core "
@@ -129,8 +129,8 @@ def main() -> None:
     _, _, _, b = run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)
     x, y = path[-1]
     summary(b, x, y)
-    best = min(_timed(lambda: summary(b, x, y), 50) for _ in range(args.repeats))
-    np_us = min(_timed(lambda: numpy_moments(b), 50) for _ in range(args.repeats))
+    best = min(thread_us(lambda: summary(b, x, y), 50) for _ in range(args.repeats))
+    np_us = min(thread_us(lambda: numpy_moments(b), 50) for _ in range(args.repeats))
     print(f"summary (metrics) {best:6.1f} us = 1/{ref_us / best:,.0f} of the reference, {best / np_us:.2f}x its "
           f"moments alone in numpy ({np_us:.1f} us);  one decision = worst update + summary: {slowest + best:6.1f} us")
     kernel_us, bisection_us = resampling_exponent(n, args.repeats)
@@ -160,12 +160,12 @@ def resampling_exponent(n: int, repeats: int) -> tuple[float, float]:
     ess_min = 0.5 * n
     kernel_weights(logw, ess_min, out)
     kernel_weights_bisection(logw, ess_min, out)
-    fast = min(_timed(lambda: kernel_weights(logw, ess_min, out), 20) for _ in range(repeats))
-    plain = min(_timed(lambda: kernel_weights_bisection(logw, ess_min, out), 20) for _ in range(repeats))
+    fast = min(thread_us(lambda: kernel_weights(logw, ess_min, out), 20) for _ in range(repeats))
+    plain = min(thread_us(lambda: kernel_weights_bisection(logw, ess_min, out), 20) for _ in range(repeats))
     return fast, plain
 
 
-def _timed(f: callable, k: int) -> float:
+def thread_us(f: callable, k: int) -> float:
     """Processor time of this thread per call of ``f`` (us), over ``k`` calls."""
     t = time.thread_time()
     for _ in range(k):

@@ -21,6 +21,7 @@ import numpy as np
 from autonomy.belief.particle_filter import ParticleBelief  # noqa: E402
 from autonomy.config import SearchParams, StrategyParams  # noqa: E402
 from autonomy.strategies import Behaviour, Mission, infotaxis  # noqa: E402
+from benchmarks.belief import thread_us
 from tests.support.infotaxis_reference import expected_entropy_libm, expected_entropy_reference
 from tests.support.strategy import (
     IntermittentPlume,
@@ -59,18 +60,6 @@ def run(strategy: str, episodes: int, gaps: float) -> None:
           f"{statistics.mean(per_tick):8.3f} {wall:7.1f}")
 
 
-def best_us(fn, repeats: int = 5, n: int = 20) -> float:
-    """The best of ``repeats`` means over ``n`` calls, in microseconds of this thread's processor time."""
-    fn()
-    means = []
-    for _ in range(repeats):
-        t = time.thread_time()
-        for _ in range(n):
-            fn()
-        means.append((time.thread_time() - t) / n * 1e6)
-    return min(means)
-
-
 def expected_entropy_kernel() -> None:
     belief = ParticleBelief(SEARCH, rng=np.random.default_rng(0), **GEOMETRY)
     particles, weights = belief.particles, belief.weights
@@ -81,8 +70,10 @@ def expected_entropy_kernel() -> None:
     conc = belief.predict(x, y, particles)
     found = np.hypot(particles[:, 0] - x, particles[:, 1] - y) < SEARCH.theta2_m
     args = (conc, weights, found, cells, n_cells, edges, SEARCH.sigma_m_gpm3)
-    ours, libm = best_us(lambda: infotaxis.expected_entropy(*args)), best_us(lambda: expected_entropy_libm(*args))
-    ref = best_us(lambda: expected_entropy_reference(*args), n=3)
+    ours_fn, libm_fn = (lambda: infotaxis.expected_entropy(*args)), (lambda: expected_entropy_libm(*args))
+    ours_fn(), libm_fn()  # compiled or loaded from the cache before timing
+    ours, libm = (min(thread_us(f, 20) for _ in range(5)) for f in (ours_fn, libm_fn))
+    ref = min(thread_us(lambda: expected_entropy_reference(*args), 3) for _ in range(5))
     print(f"\nInfotaxis expected entropy, one candidate (N = {conc.size}, {edges.size + 1} bins, {n_cells} cells): "
           f"{ours:6.0f} us; the libm-erf loop it replaced {libm:6.0f} us ({libm / ours:.1f}x), the numpy/scipy "
           f"reference {ref:6.0f} us ({ref / ours:.1f}x); values agree to "

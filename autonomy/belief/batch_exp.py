@@ -179,50 +179,34 @@ _ERFC_CAP = 27.0  # erfc(27) < 1e-318: beyond, a is capped (the result is 0 to d
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, inline="always")
+def _horner(x: float, c: tuple) -> float:
+    """``c[0] x^(n-1) + c[1] x^(n-2) + ... + c[n-1]`` by Horner's rule (unrolled: ``c`` is a module constant)."""
+    p = c[0]
+    for k in range(1, len(c)):
+        p = p * x + c[k]
+    return p
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, inline="always")
+def _monic(x: float, c: tuple) -> float:
+    """``x^n + c[0] x^(n-1) + ... + c[n-1]``."""
+    q = x + c[0]
+    for k in range(1, len(c)):
+        q = q * x + c[k]
+    return q
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, inline="always")
 def erfc_abs_inline(a: float) -> float:
     """``erfc(a)`` for ``a >= 0`` (relative error ~1e-16 where it is not 0), all three of Cody's ranges
     computed and one selected, so that a loop around it vectorises."""
     a = min(a, _ERFC_CAP)
     s = a * a
-    p = _ERF_P1[0] * s + _ERF_P1[1]
-    p = p * s + _ERF_P1[2]
-    p = p * s + _ERF_P1[3]
-    p = p * s + _ERF_P1[4]
-    q = s + _ERF_Q1[0]
-    q = q * s + _ERF_Q1[1]
-    q = q * s + _ERF_Q1[2]
-    q = q * s + _ERF_Q1[3]
-    small = 1.0 - a * p / q
-    p = _ERFC_P2[0] * a + _ERFC_P2[1]
-    p = p * a + _ERFC_P2[2]
-    p = p * a + _ERFC_P2[3]
-    p = p * a + _ERFC_P2[4]
-    p = p * a + _ERFC_P2[5]
-    p = p * a + _ERFC_P2[6]
-    p = p * a + _ERFC_P2[7]
-    p = p * a + _ERFC_P2[8]
-    q = a + _ERFC_Q2[0]
-    q = q * a + _ERFC_Q2[1]
-    q = q * a + _ERFC_Q2[2]
-    q = q * a + _ERFC_Q2[3]
-    q = q * a + _ERFC_Q2[4]
-    q = q * a + _ERFC_Q2[5]
-    q = q * a + _ERFC_Q2[6]
-    q = q * a + _ERFC_Q2[7]
+    small = 1.0 - a * _horner(s, _ERF_P1) / _monic(s, _ERF_Q1)
     g = exp_inline(-s)
-    middle = g * p / q
+    middle = g * _horner(a, _ERFC_P2) / _monic(a, _ERFC_Q2)
     z = 1.0 / max(s, 1.0)  # the tail's formula holds for a > 4; the max keeps its lanes finite below 1
-    p = _ERFC_P3[0] * z + _ERFC_P3[1]
-    p = p * z + _ERFC_P3[2]
-    p = p * z + _ERFC_P3[3]
-    p = p * z + _ERFC_P3[4]
-    p = p * z + _ERFC_P3[5]
-    q = z + _ERFC_Q3[0]
-    q = q * z + _ERFC_Q3[1]
-    q = q * z + _ERFC_Q3[2]
-    q = q * z + _ERFC_Q3[3]
-    q = q * z + _ERFC_Q3[4]
-    tail = g * (_INV_SQRT_PI - z * p / q) / max(a, 1.0)
+    tail = g * (_INV_SQRT_PI - z * _horner(z, _ERFC_P3) / _monic(z, _ERFC_Q3)) / max(a, 1.0)
     return small if a <= 0.5 else (middle if a <= 4.0 else tail)
 
 

@@ -64,11 +64,18 @@ def _expected_entropy(conc: np.ndarray, weights: np.ndarray, found: np.ndarray, 
     row = acc[n_out - 1]
     for i in range(n):
         row[cells[i]] += mass[i] * (1.0 - below[i])
+    return binned_entropy(acc)
+
+
+@njit(cache=True)
+def binned_entropy(acc: np.ndarray) -> float:
+    """``sum_k Z_k H(u_k / Z_k)`` of the (outcome, cell) masses ``acc``: the expected entropy once the
+    masses are binned."""
     total = 0.0
-    for k in range(n_out):
+    for k in range(acc.shape[0]):
         z = 0.0
         s = 0.0
-        for c in range(n_cells):
+        for c in range(acc.shape[1]):
             a = acc[k, c]
             if a > 0.0:
                 z += a

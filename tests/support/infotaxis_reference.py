@@ -10,6 +10,8 @@ import numpy as np
 from numba import njit
 from scipy.stats import norm
 
+from autonomy.strategies.infotaxis import binned_entropy
+
 
 def expected_entropy_reference(conc, weights, found, cells, n_cells, edges, sigma) -> float:
     """sum_k Z_k H(u_k / Z_k), u_ik = w_i (1 - f_i) P(bin k | theta_i), in numpy and scipy."""
@@ -29,7 +31,8 @@ def expected_entropy_reference(conc, weights, found, cells, n_cells, edges, sigm
 
 @njit(cache=True)
 def expected_entropy_libm(conc, weights, found, cells, n_cells, edges, sigma) -> float:
-    """The same, one libm ``erf`` per particle and bin edge (~30 ns each on the project's machine)."""
+    """The same binning with one libm ``erf`` per particle and bin edge (~30 ns each on the project's machine),
+    then the kernel's own entropy of the bins."""
     n_out = edges.size + 1
     acc = np.zeros((n_out, n_cells))
     scale = 1.0 / (sigma * math.sqrt(2.0))
@@ -44,15 +47,4 @@ def expected_entropy_libm(conc, weights, found, cells, n_cells, edges, sigma) ->
             acc[k, c] += w * (cdf - below)
             below = cdf
         acc[n_out - 1, c] += w * (1.0 - below)
-    total = 0.0
-    for k in range(n_out):
-        z = 0.0
-        s = 0.0
-        for c in range(n_cells):
-            a = acc[k, c]
-            if a > 0.0:
-                z += a
-                s += a * math.log(a)
-        if z > 0.0:
-            total += z * math.log(z) - s
-    return total
+    return binned_entropy(acc)
