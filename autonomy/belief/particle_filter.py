@@ -583,6 +583,23 @@ class ParticleBelief:
         kernel.evaluate_theta(float(x_m), float(y_m), np.ascontiguousarray(th.T), out)
         return out
 
+    def predict_cloud(self, points: np.ndarray) -> np.ndarray:
+        """:meth:`predict` of the belief's own particles at each of ``points`` ((P, 2): x, y), as one (P, N)
+        array, the same numbers, with the per-particle constants taken once (those the updates use) instead of
+        once per point. For Infotaxis, which asks it at every candidate."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        if not np.all(np.isfinite(pts)):
+            raise ValueError(f"predict_cloud: points must be finite, got {points!r}")
+        n = self.n_particles
+        if n not in self._kernels:
+            self.predict(0.0, 0.0, self.particles)
+        kernel = self._kernels[n]
+        kernel.k[:] = self._plume.k
+        out = np.empty((pts.shape[0], n))
+        for row, (x, y) in zip(out, pts, strict=True):
+            kernel.evaluate(float(x), float(y), row)
+        return out
+
     def predict_one(self, x_m: float, y_m: float, theta: np.ndarray) -> float:
         """:meth:`predict` for one ``theta`` (5,) (the same number), without its checks and allocations
         beyond the first call: for the metrics, which ask it of the cloud's own (valid) mean."""

@@ -1,18 +1,19 @@
-"""py_trees' Selector, Sequence and Parallel with the tick that the strategies' trees can afford.
+"""py_trees' Selector, Sequence and Parallel with a tick that the strategies' trees can afford.
 
 Each is the py_trees composite (same class for py_trees' displays, same children, same statuses,
-same initialise / terminate / stop calls in the same order) with ``tick`` and ``stop`` rewritten
-without what costs most in them per tick and serves no strategy: the debug messages formatted on
-every tick whatever the log level, and ``itertools.islice``. Only the configurations the
-strategies use are rewritten (Selector and Sequence without memory, every Parallel policy);
-others, and every tick while py_trees' log level is DEBUG, run py_trees' own code.
-``tests/autonomy/test_strategy_composites.py`` ticks random trees built both ways and compares
-every status and call.
+same initialise / terminate / stop calls in the same order) with two additions: ``stop`` without the
+debug message py_trees formats on every call whatever the log level, and :meth:`run`, one tick that
+returns the status instead of yielding every node it ticks (py_trees' ``tick`` is a chain of
+generators: each node ticked is handed up through every ancestor, and one generator is made per
+node per tick, about half of a tick's cost in the strategies' trees). The mission ticks with
+``run`` when nothing watches the nodes go by (no visitor or tick handler, py_trees' log
+level above DEBUG) and with py_trees' ``tick`` otherwise. ``run`` covers the configurations the
+strategies use (Selector and Sequence without memory, every Parallel policy); others tick through
+py_trees' code. ``tests/autonomy/test_strategy_composites.py`` ticks random trees both ways and
+compares every status and call.
 """
 
 from __future__ import annotations
-
-from collections.abc import Iterator
 
 import py_trees
 from py_trees.behaviour import Behaviour
@@ -22,6 +23,17 @@ INVALID, RUNNING, SUCCESS, FAILURE = Status.INVALID, Status.RUNNING, Status.SUCC
 
 
 DEBUG = py_trees.logging.Level.DEBUG  # at py_trees' log level DEBUG the tree ticks with py_trees' own code
+
+
+def runs_fast(root: Behaviour) -> bool:
+    """Whether every node of the tree under ``root`` has a ``run`` (a composite's ``run`` calls its
+    children's, so the mission ticks with it only then)."""
+    return all(callable(getattr(node, "run", None)) for node in root.iterate())
+
+
+def _tick_slowly(node: Behaviour) -> Status:
+    node.tick_once()
+    return node.status
 
 
 def _stop_composite(node: py_trees.composites.Composite, new_status: Status) -> None:
@@ -50,49 +62,44 @@ class Selector(_QuietStop, py_trees.composites.Selector):
     """py_trees' Selector: the first child that does not fail decides; a child that runs or
     succeeds ahead of the one that did before interrupts (stops) every child after it."""
 
-    def tick(self) -> Iterator[Behaviour]:
-        if self.memory or not self.children or py_trees.logging.level is DEBUG:
-            yield from super().tick()
-            return
+    def run(self) -> Status:
+        """py_trees' ``Selector.tick`` (without memory), returning the status."""
         children = self.children
+        if self.memory or not children:
+            return _tick_slowly(self)
         if self.status is not RUNNING:
             self.current_child = children[0]
             self.initialise()
         previous = self.current_child
         for child in children:
-            for node in child.tick():
-                yield node
-                if node is not child:
-                    continue
-                status = node.status
-                if status is RUNNING or status is SUCCESS:
-                    self.current_child = child
-                    if previous is None or previous != child:
-                        passed = False
-                        for other in children:
-                            if passed and other.status is not INVALID:
-                                other.stop(INVALID)
-                            passed = passed or other == child
-                    if status is SUCCESS:
-                        self.stop(status)
-                    else:
-                        self.status = status
-                    yield self
-                    return
+            status = child.run()
+            if status is RUNNING or status is SUCCESS:
+                self.current_child = child
+                if previous is None or previous != child:
+                    passed = False
+                    for other in children:
+                        if passed and other.status is not INVALID:
+                            other.stop(INVALID)
+                        passed = passed or other == child
+                if status is SUCCESS:
+                    self.stop(status)
+                else:
+                    self.status = status
+                return status
         self.stop(FAILURE)
         self.current_child = children[-1]
-        yield self
+        return FAILURE
 
 
 class Sequence(_QuietStop, py_trees.composites.Sequence):
     """py_trees' Sequence: children in order while they succeed; a child that runs or fails ends
     the tick and stops the children after it."""
 
-    def tick(self) -> Iterator[Behaviour]:
-        if self.memory or not self.children or py_trees.logging.level is DEBUG:
-            yield from super().tick()
-            return
+    def run(self) -> Status:
+        """py_trees' ``Sequence.tick`` (without memory), returning the status."""
         children = self.children
+        if self.memory or not children:
+            return _tick_slowly(self)
         self.current_child = children[0]
         if self.status is not RUNNING:
             for child in children:
@@ -101,35 +108,32 @@ class Sequence(_QuietStop, py_trees.composites.Sequence):
             self.initialise()
         last = len(children) - 1
         for index, child in enumerate(children):
-            for node in child.tick():
-                yield node
-                if node is not child or node.status is SUCCESS:
-                    continue
+            status = child.run()
+            if status is not SUCCESS:
                 for other in children[index + 1:]:
                     if other.status is not INVALID:
                         other.stop(INVALID)
-                if node.status is not RUNNING:
-                    self.stop(node.status)
+                if status is not RUNNING:
+                    self.stop(status)
                 else:
-                    self.status = node.status
-                yield self
-                return
+                    self.status = status
+                return status
             if index < last:
                 self.current_child = children[index + 1]
         self.stop(SUCCESS)
-        yield self
+        return SUCCESS
 
 
 class Parallel(py_trees.composites.Parallel):
     """py_trees' Parallel: every child ticks every tick (with ``synchronise``, not those that have
     succeeded); FAILURE if one failed, SUCCESS when the policy's children have succeeded."""
 
-    def tick(self) -> Iterator[Behaviour]:
-        if not self.children or py_trees.logging.level is DEBUG:
-            yield from super().tick()
-            return
-        self.validate_policy_configuration()
+    def run(self) -> Status:
+        """py_trees' ``Parallel.tick``, returning the status."""
         children, policy = self.children, self.policy
+        if not children:
+            return _tick_slowly(self)
+        self.validate_policy_configuration()
         if self.status is not RUNNING:
             for child in children:
                 if child.status is not INVALID:
@@ -139,7 +143,7 @@ class Parallel(py_trees.composites.Parallel):
         for child in children:
             if policy.synchronise and child.status is SUCCESS:
                 continue
-            yield from child.tick()
+            child.run()
         new_status = RUNNING
         self.current_child = children[-1]
         failed = next((child for child in children if child.status is FAILURE), None)
@@ -164,7 +168,7 @@ class Parallel(py_trees.composites.Parallel):
         if new_status is not RUNNING:
             self.stop(new_status)
         self.status = new_status
-        yield self
+        return new_status
 
     def stop(self, new_status: Status = INVALID) -> None:
         if py_trees.logging.level is DEBUG:

@@ -37,10 +37,45 @@ def outcome_edges(search: SearchParams, n_outcomes: int) -> np.ndarray:
 
 
 def source_cells(xy: np.ndarray, cell_m: float) -> tuple[np.ndarray, int]:
-    """Compact grid-cell index of each particle's (x_s, y_s) and the number of occupied cells."""
-    ij = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
-    _, cells = np.unique(ij[:, 0] * (ij[:, 1].max() + 1) + ij[:, 1], return_inverse=True)
-    return cells.astype(np.int64), int(cells.max()) + 1
+    """Compact grid-cell index of each particle's (x_s, y_s) and the number of occupied cells: the
+    occupied cells numbered in the order of their key ``i * (j_max + 1) + j`` (``np.unique``'s order)."""
+    xy = np.asarray(xy, dtype=np.float64)
+    cells = np.empty(xy.shape[0], dtype=np.int64)
+    return cells, int(_source_cells(xy[:, 0], xy[:, 1], float(cell_m), cells))
+
+
+@njit(cache=True)
+def _source_cells(x: np.ndarray, y: np.ndarray, cell_m: float, cells: np.ndarray) -> int:
+    """:func:`source_cells` by counting instead of sorting: each key's rank among the occupied keys,
+    from a table over the keys' range (a sort when that range is much larger than the cloud)."""
+    n = x.shape[0]
+    x_min, y_min = x.min(), y.min()
+    i_max = 0
+    j_max = 0
+    for p in range(n):  # (x - min) / cell, floored, as numpy computes it
+        cells[p] = int(math.floor((x[p] - x_min) / cell_m))
+        i_max = max(i_max, cells[p])
+        j_max = max(j_max, int(math.floor((y[p] - y_min) / cell_m)))
+    width = j_max + 1
+    for p in range(n):
+        cells[p] = cells[p] * width + int(math.floor((y[p] - y_min) / cell_m))
+    n_keys = (i_max + 1) * width
+    if n_keys > 64 * n:
+        keys = np.unique(cells)
+        ranks = np.searchsorted(keys, cells)
+        cells[:] = ranks
+        return keys.shape[0]
+    rank = np.zeros(n_keys, dtype=np.int64)
+    for p in range(n):
+        rank[cells[p]] = 1
+    occupied = 0
+    for key in range(n_keys):
+        seen = rank[key]
+        rank[key] = occupied
+        occupied += seen
+    for p in range(n):
+        cells[p] = rank[cells[p]]
+    return occupied
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -111,12 +146,25 @@ def candidate_entropies(belief, points: list[moves.Point], search: SearchParams,
     particles, weights = belief.particles, belief.weights
     cells, n_cells = source_cells(particles[:, :2], params.infotaxis_cell_m)
     edges = outcome_edges(search, params.infotaxis_outcomes)
-    values = []
-    for x, y in points:
-        found = np.hypot(particles[:, 0] - x, particles[:, 1] - y) < search.theta2_m
-        values.append(expected_entropy(belief.predict(x, y, particles), weights, found, cells, n_cells, edges,
-                                       search.sigma_m_gpm3))
-    return values, entropy(weights, cells, n_cells)
+    xy = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    values = _candidate_entropies(belief.predict_cloud(xy), np.ascontiguousarray(weights, dtype=np.float64),
+                                  np.ascontiguousarray(particles[:, 0]), np.ascontiguousarray(particles[:, 1]), xy,
+                                  float(search.theta2_m), cells, n_cells, edges, float(search.sigma_m_gpm3))
+    return [float(v) for v in values], entropy(weights, cells, n_cells)
+
+
+@njit(cache=True)
+def _candidate_entropies(conc: np.ndarray, weights: np.ndarray, x_s: np.ndarray, y_s: np.ndarray, points: np.ndarray,
+                         theta2: float, cells: np.ndarray, n_cells: int, edges: np.ndarray, sigma: float) -> np.ndarray:
+    """:func:`expected_entropy` at each candidate ``points[p]`` (``conc[p]`` the particles' predictions there),
+    the particles within ``theta2`` of it found."""
+    values = np.empty(points.shape[0])
+    found = np.empty(x_s.shape[0], dtype=np.bool_)
+    for p in range(points.shape[0]):
+        for i in range(x_s.shape[0]):
+            found[i] = math.hypot(x_s[i] - points[p, 0], y_s[i] - points[p, 1]) < theta2
+        values[p] = _expected_entropy(conc[p], weights, found, cells, n_cells, edges, sigma)
+    return values
 
 
 class InfotaxisStep(Decide):

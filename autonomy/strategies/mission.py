@@ -18,7 +18,7 @@ from py_trees.common import Access, Status
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.ports import ConductivitySensor, Vehicle
-from autonomy.strategies import fast_cognitive, hybrid, infotaxis, silkworm, weighted
+from autonomy.strategies import composites, fast_cognitive, hybrid, infotaxis, silkworm, weighted
 from autonomy.strategies import policy as policies
 from autonomy.strategies.helm import Helm
 from autonomy.strategies.records import DecisionRecord
@@ -110,6 +110,7 @@ class Mission:
         self.failure: str | None = None  # why the mission failed, once it has
         self._closed = False
         self.tree = create_tree(strategy, search, strategy_params, namespace=namespace, policy=policy)
+        self._runs_fast = composites.runs_fast(self.tree.root)
         Mission._active.add(namespace)
         try:
             _clear_namespace(namespace)
@@ -143,14 +144,17 @@ class Mission:
         return self.status
 
     def _tick_tree(self) -> None:
-        """One tick of the tree: ``BehaviourTree.tick`` when a visitor or handler is attached to it,
-        else the root's tick alone (``BehaviourTree.tick`` walks the whole tree again afterwards, for
-        visitors)."""
+        """One tick of the tree: ``BehaviourTree.tick`` when a visitor or handler is attached to it (it walks
+        the whole tree again afterwards, for them), else the root's tick alone, by the nodes' ``run``
+        (:mod:`autonomy.strategies.composites`) unless py_trees logs at DEBUG."""
         tree = self.tree
         if tree.visitors or tree.pre_tick_handlers or tree.post_tick_handlers:
             tree.tick()
             return
-        tree.root.tick_once()
+        if self._runs_fast and py_trees.logging.level is not composites.DEBUG:
+            tree.root.run()
+        else:
+            tree.root.tick_once()
         tree.count += 1
 
     @property

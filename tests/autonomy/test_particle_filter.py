@@ -361,6 +361,22 @@ def test_kernel_weights_flatten_a_degenerate_cloud_to_the_resampling_threshold()
     np.testing.assert_allclose(out, np.exp(spread - spread.max()))
 
 
+def test_predict_cloud_is_predict_of_the_particles_bit_for_bit():
+    b = ParticleBelief(SEARCH, rng=np.random.default_rng(7), **GEO)
+    points = np.array([[100.0, 1.5], [60.0, -3.0], [199.0, 14.0], [130.0, 0.0]])
+    for _ in range(2):  # the prior cloud, then one after readings and a resampling
+        got = b.predict_cloud(points)
+        assert got.shape == (4, SEARCH.n_particles)
+        for row, (x, y) in zip(got, points, strict=True):
+            assert np.array_equal(row, b.predict(x, y, b.particles))
+        for x in np.linspace(60.0, 180.0, 30):
+            b.update(x, 0.0, 5.0)
+        b.force_resample()
+    assert b.predict_cloud(np.empty((0, 2))).shape == (0, SEARCH.n_particles)
+    with pytest.raises(ValueError, match="points must be finite"):
+        b.predict_cloud(np.array([[np.nan, 0.0]]))
+
+
 def test_predict_one_is_predict_and_the_cloud_is_read_only():
     b = ParticleBelief(SEARCH, rng=np.random.default_rng(6), **GEO)
     theta = np.array([120.0, 1.0, 40.0, 0.05, 0.03])

@@ -1,6 +1,7 @@
-"""The strategies' composites and leaf tick against py_trees' own: random trees of scripted leaves,
-built once with py_trees' classes and once with ours, ticked (and now and then interrupted) side by
-side; every status, current child, yielded node and initialise / update / terminate call agrees."""
+"""The strategies' composites and leaves against py_trees' own: random trees of scripted leaves, built
+with py_trees' classes and twice with ours, ticked (and now and then interrupted) side by side, ours by
+their ``run`` and by py_trees' ``tick``; every status, current child, yielded node and initialise /
+update / terminate call agrees."""
 
 from __future__ import annotations
 
@@ -70,18 +71,22 @@ def snapshot(root: py_trees.behaviour.Behaviour) -> list[tuple]:
 
 
 def run_side_by_side(seed: int, ticks: int) -> None:
-    logs: tuple[list, list] = ([], [])
+    logs: tuple[list, list, list] = ([], [], [])
     reference = build(np.random.default_rng(seed), LIBRARY, PLAIN, logs[0])
     ours = build(np.random.default_rng(seed), STRATEGIES, OURS, logs[1])
+    ticked = build(np.random.default_rng(seed), STRATEGIES, OURS, logs[2])  # ours through py_trees' tick
+    assert composites.runs_fast(ours) and not composites.runs_fast(reference)
     interrupts = np.random.default_rng(seed + 1)
     for tick in range(ticks):
         if interrupts.random() < 0.1:
-            reference.stop(Status.INVALID)
-            ours.stop(Status.INVALID)
-        yielded = ([n.name for n in reference.tick()], [n.name for n in ours.tick()])
-        assert yielded[1] == yielded[0], f"seed {seed} tick {tick}: yielded nodes differ"
-        assert snapshot(ours) == snapshot(reference), f"seed {seed} tick {tick}: statuses differ"
-        assert logs[1] == logs[0], f"seed {seed} tick {tick}: calls differ"
+            for root in (reference, ours, ticked):
+                root.stop(Status.INVALID)
+        yielded = [n.name for n in reference.tick()]
+        assert [n.name for n in ticked.tick()] == yielded, f"seed {seed} tick {tick}: yielded nodes differ"
+        assert ours.run() is reference.status, f"seed {seed} tick {tick}: run() returned another status"
+        for root, log in ((ours, logs[1]), (ticked, logs[2])):
+            assert snapshot(root) == snapshot(reference), f"seed {seed} tick {tick}: statuses differ"
+            assert log == logs[0], f"seed {seed} tick {tick}: calls differ"
     assert logs[0], "the leaves were never called"
 
 
@@ -90,10 +95,10 @@ def test_composites_and_leaf_tick_match_py_trees(seed):
     run_side_by_side(seed, ticks=30)
 
 
-def test_py_trees_debug_logging_runs_py_trees_own_tick(monkeypatch, capsys):
+def test_py_trees_debug_logging_runs_py_trees_own_stop(monkeypatch, capsys):
     monkeypatch.setattr(py_trees.logging, "level", py_trees.logging.Level.DEBUG)
     run_side_by_side(3, ticks=5)
-    assert "tick()" in capsys.readouterr().out  # py_trees' debug messages were printed by both trees
+    assert "stop(" in capsys.readouterr().out  # py_trees' debug messages were printed
 
 
 def test_a_leaf_update_returning_no_status_is_refused():
@@ -102,4 +107,4 @@ def test_a_leaf_update_returning_no_status_is_refused():
             return "SUCCESS"
 
     with pytest.raises(TypeError, match="Broken.*returned 'SUCCESS', not a Status"):
-        Broken("broken").tick_once()
+        Broken("broken").run()

@@ -13,7 +13,7 @@ is abandoned. py_trees' own timers read the wall clock and are not used.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from typing import Any
 
 import py_trees
@@ -82,14 +82,11 @@ class OslBehaviour(py_trees.behaviour.Behaviour):
             self.client.register_key(key, access=Access.WRITE)
         self.bb = Board(self.client, self.READS, self.WRITES)
 
-    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
-        """py_trees' ``Behaviour.tick`` (initialise when not running, update, stop on a terminal
-        status, yield self) without the debug messages it formats on every tick whatever the log
-        level; an update that returns no Status raises TypeError (py_trees logs it and goes on
-        INVALID). py_trees' own tick while its log level is DEBUG."""
-        if py_trees.logging.level is DEBUG:
-            yield from super().tick()
-            return
+    def run(self) -> Status:
+        """One tick, returning the status: py_trees' ``Behaviour.tick`` (initialise when not running, update,
+        stop on a terminal status) without its generator and the debug messages it formats whatever the
+        log level (:mod:`autonomy.strategies.composites`). An update that returns no Status raises
+        TypeError (py_trees logs it and goes on INVALID)."""
         if self.status is not Status.RUNNING:
             self.initialise()
         new_status = self.update()
@@ -98,7 +95,7 @@ class OslBehaviour(py_trees.behaviour.Behaviour):
         if new_status is not Status.RUNNING:
             self.stop(new_status)
         self.status = new_status
-        yield self
+        return new_status
 
     def stop(self, new_status: Status) -> None:
         """py_trees' ``Behaviour.stop`` (terminate, take the status, a fresh iterator) without its debug
