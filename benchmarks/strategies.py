@@ -6,12 +6,15 @@ Prints per world and strategy: episodes that reached or declared the source, mea
 travelled distance, decisions after the plume search, processor time per decision (median, 95th
 percentile, max) and per tick (belief update included), and the wall time of the batch. Then
 Infotaxis' expected-entropy kernel alone (one candidate: N = 5000 particles over Table 1's prior, 8 reading
-bins, 1 m cells), beside the libm-``erf`` loop it replaced and the numpy/scipy reference, in the same run.
+bins, 1 m cells), beside the libm-``erf`` loop it replaced and the numpy/scipy reference, in the same run;
+and one decision's candidate search (9 candidates on a cloud that has seen readings) beside the
+per-candidate path it replaced (``tests/support/infotaxis_reference.py``), checked to give the same values.
 Run: python -m benchmarks.strategies [episodes]
 """
 
 from __future__ import annotations
 
+import math
 import statistics
 import sys
 import time
@@ -22,7 +25,11 @@ from autonomy.belief.particle_filter import ParticleBelief  # noqa: E402
 from autonomy.config import SearchParams, StrategyParams  # noqa: E402
 from autonomy.strategies import Behaviour, Mission, infotaxis  # noqa: E402
 from benchmarks.belief import thread_us
-from tests.support.infotaxis_reference import expected_entropy_libm, expected_entropy_reference
+from tests.support.infotaxis_reference import (
+    candidate_entropies_per_candidate,
+    expected_entropy_libm,
+    expected_entropy_reference,
+)
 from tests.support.strategy import (
     IntermittentPlume,
     KinematicAgent,
@@ -80,6 +87,24 @@ def expected_entropy_kernel() -> None:
           f"{abs(infotaxis.expected_entropy(*args) / expected_entropy_libm(*args) - 1):.0e}")
 
 
+def candidate_search() -> None:
+    """One Infotaxis decision's search (9 candidates: the 8 steps and the estimate) on a cloud that has
+    seen readings, against the per-candidate path it replaced, in the same run."""
+    belief = ParticleBelief(SEARCH, rng=np.random.default_rng(0), **GEOMETRY)
+    for x in np.linspace(60.0, 180.0, 60):
+        belief.update(x, 2.0, PLUME.concentration(x, 2.0))
+    belief.force_resample()
+    params = StrategyParams()
+    points = [(100.0 + 5.0 * math.cos(a), 2.0 + 5.0 * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 9)[:-1]]
+    points.append((102.0, 3.0))
+    ours_fn = lambda: infotaxis.candidate_entropies(belief, points, SEARCH, params)  # noqa: E731
+    old_fn = lambda: candidate_entropies_per_candidate(belief, points, SEARCH, params)  # noqa: E731
+    same = ours_fn() == old_fn()
+    ours, old = (min(thread_us(f, 5) for _ in range(5)) for f in (ours_fn, old_fn))
+    print(f"Infotaxis candidate search, {len(points)} candidates: {ours:6.0f} us; per candidate (cells by np.unique, "
+          f"predict and hypot each time) {old:6.0f} us ({old / ours:.2f}x); same values: {'yes' if same else 'NO'}")
+
+
 def main(episodes: int) -> None:
     for name, gaps in (("steady", 0.0), ("patchy (40 % of readings lost)", 0.4)):
         print(f"\n{name} plume, {episodes} episodes each")
@@ -88,6 +113,7 @@ def main(episodes: int) -> None:
         for strategy in ("hybrid", "fast_cognitive", "infotaxis", "silkworm"):
             run(strategy, episodes, gaps)
     expected_entropy_kernel()
+    candidate_search()
 
 
 if __name__ == "__main__":

@@ -60,7 +60,7 @@ def _source_cells(x: np.ndarray, y: np.ndarray, cell_m: float, cells: np.ndarray
     for p in range(n):
         cells[p] = cells[p] * width + int(math.floor((y[p] - y_min) / cell_m))
     n_keys = (i_max + 1) * width
-    if n_keys > 64 * n:
+    if n_keys > 16 * n:
         keys = np.unique(cells)
         ranks = np.searchsorted(keys, cells)
         cells[:] = ranks

@@ -5,9 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from autonomy.config import SearchParams
+from autonomy.belief import ParticleBelief
+from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import infotaxis
-from tests.support.infotaxis_reference import expected_entropy_libm, expected_entropy_reference
+from tests.support.infotaxis_reference import (
+    candidate_entropies_per_candidate,
+    expected_entropy_libm,
+    expected_entropy_reference,
+    source_cells_numpy,
+)
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
 
@@ -70,39 +76,23 @@ def test_source_cells_are_compact():
     assert cells[0] == cells[1] and cells[2] == cells[4] and len({cells[0], cells[2], cells[3]}) == 3
 
 
-def numpy_source_cells(xy, cell_m):
-    """The cells as ``np.unique`` numbers them (how source_cells computed them before it counted)."""
-    ij = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
-    _, cells = np.unique(ij[:, 0] * (ij[:, 1].max() + 1) + ij[:, 1], return_inverse=True)
-    return cells, int(cells.max()) + 1
-
-
 @pytest.mark.parametrize("spread_m", [0.3, 5.0, 40.0, 1e5])  # the last one's key range takes the sort
 def test_source_cells_number_the_cells_as_np_unique_does(spread_m):
     rng = np.random.default_rng(int(spread_m * 10))
     xy = np.column_stack([rng.normal(140.0, spread_m, 3000), rng.normal(0.0, spread_m / 3, 3000)])
     xy[:500] = xy[500:1000]  # shared cells
     cells, n = infotaxis.source_cells(xy, 1.0)
-    want, n_want = numpy_source_cells(xy, 1.0)
+    want, n_want = source_cells_numpy(xy, 1.0)
     assert n == n_want and np.array_equal(cells, want)
 
 
-def test_candidate_entropies_are_the_kernel_at_each_candidate():
-    from autonomy.belief import ParticleBelief
-    from autonomy.config import StrategyParams
-
+def test_the_candidate_search_is_the_per_candidate_one_bit_for_bit():
     belief = ParticleBelief(SEARCH, rng=np.random.default_rng(8), water_depth_m=3.0, sensor_depth_m=0.5,
                             source_depth_m=0.5)
     for x in np.linspace(60.0, 180.0, 40):
         belief.update(x, 1.0, 3.0)
-    params = StrategyParams()
+    belief.force_resample()
     points = [(100.0, 0.0), (105.0, 0.0), (100.0, 5.0), (belief.particles[0, 0], belief.particles[0, 1])]
-    values, now = infotaxis.candidate_entropies(belief, points, SEARCH, params)
-    p, w = belief.particles, belief.weights
-    cells, n_cells = numpy_source_cells(p[:, :2], params.infotaxis_cell_m)
-    edges = infotaxis.outcome_edges(SEARCH, params.infotaxis_outcomes)
-    for value, (x, y) in zip(values, points, strict=True):
-        found = np.hypot(p[:, 0] - x, p[:, 1] - y) < SEARCH.theta2_m
-        assert value == infotaxis.expected_entropy(belief.predict(x, y, p), w, found, cells, n_cells, edges,
-                                                   SEARCH.sigma_m_gpm3)
-    assert now == infotaxis.entropy(w, cells, n_cells)
+    got = infotaxis.candidate_entropies(belief, points, SEARCH, StrategyParams())
+    assert got == candidate_entropies_per_candidate(belief, points, SEARCH, StrategyParams())
+    assert 0.0 <= min(got[0]) and max(got[0]) <= got[1] + 1e-12  # a reading never adds entropy, on average
