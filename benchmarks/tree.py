@@ -15,6 +15,9 @@ paths must take the same decisions; the benchmark checks it. Also printed: what 
 episodes give the mission (``time.process_time``, a system call on this VM) adds per tick, since the
 mission reads it twice per tick to measure the paper's computation time.
 
+Then where a Hybrid tick goes: the time in each leaf class's ``update`` per call and per tick (the
+rest of a tick is py_trees' protocol around the leaves: initialise, stop, terminate, the composites).
+
 Target: a tick without a decision costs at most 30 us (median), so that the tree no longer dominates
 an episode (the world's step between two readings of an S2 episode costs ~2 ms of CPU here).
 Run: python -m benchmarks.tree [episodes]
@@ -27,6 +30,7 @@ import sys
 import time
 import timeit
 import types
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -114,6 +118,50 @@ def measure(strategy: str, episodes: int) -> dict[str, Any]:
     return {"same": same, **out}
 
 
+def leaf_breakdown(strategy: str, episodes: int) -> list[tuple[str, float, float]]:
+    """Where a tick goes: each leaf class's ``update`` timed (perf_counter) over the strategy's episodes,
+    as (class, microseconds per call, microseconds per tick), the belief's update taken out of Sensing's."""
+    spent: dict[str, float] = {}
+    calls: dict[str, int] = {}
+    originals = {}
+
+    def timed(cls: type) -> Any:
+        update = cls.update
+
+        def wrapper(self: OslBehaviour) -> Any:
+            belief = getattr(self, "belief", None)
+            before = belief.spent_s if isinstance(belief, TimedBelief) else 0.0
+            t0 = time.perf_counter()
+            status = update(self)
+            dt = time.perf_counter() - t0
+            if isinstance(belief, TimedBelief):
+                dt -= belief.spent_s - before
+            spent[cls.__name__] = spent.get(cls.__name__, 0.0) + dt
+            calls[cls.__name__] = calls.get(cls.__name__, 0) + 1
+            return status
+        return wrapper
+
+    def leaf_classes(base: type) -> Iterator[type]:
+        for sub in base.__subclasses__():
+            yield sub
+            yield from leaf_classes(sub)
+
+    for cls in set(leaf_classes(OslBehaviour)):
+        if "update" in cls.__dict__:
+            originals[cls] = cls.__dict__["update"]
+            cls.update = timed(cls)
+    ticks = 0
+    try:
+        for seed in range(episodes):
+            plain, deciding, _ = episode(strategy, seed, False)
+            ticks += len(plain) + len(deciding)
+    finally:
+        for cls, update in originals.items():
+            cls.update = update
+    rows = [(name, 1e6 * spent[name] / calls[name], 1e6 * spent[name] / ticks) for name in spent]
+    return sorted(rows, key=lambda row: -row[2])
+
+
 def clock_cost_us(clock, n: int = 2000) -> float:
     return 1e6 * timeit.timeit(clock, number=n) / n
 
@@ -138,6 +186,10 @@ def main(episodes: int) -> None:
     process_us, perf_us = clock_cost_us(time.process_time), clock_cost_us(time.perf_counter)
     print(f"\nclock reads per call: time.process_time {process_us:.1f} us, time.perf_counter {perf_us:.2f} us; "
           f"the mission reads its clock twice per tick: +{2 * process_us:.0f} us per tick with process_time")
+    print("\nwhere a Hybrid tick goes: each leaf class's update (perf_counter around it, the belief's update taken "
+          "out; Condition and Decide stand for the leaves that inherit their update)")
+    for name, per_call, per_tick in leaf_breakdown("hybrid", episodes):
+        print(f"  {name:28s} {per_call:7.2f} us per call {per_tick:7.2f} us per tick")
     verdict = "met" if worst <= TARGET_US else "MISSED"
     print(f"target: median tree tick without a decision <= {TARGET_US:g} us: worst strategy {worst:.1f} us "
           f"-> {verdict}")
