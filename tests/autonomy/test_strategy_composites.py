@@ -108,3 +108,5 @@ def test_a_leaf_update_returning_no_status_is_refused():
 
     with pytest.raises(TypeError, match="Broken.*returned 'SUCCESS', not a Status"):
         Broken("broken").run()
+    with pytest.raises(TypeError, match="Broken.*returned 'SUCCESS', not a Status"):
+        Broken("broken").tick_once()  # the same through py_trees' tick protocol

@@ -82,3 +82,28 @@ def test_hybrid_switches_with_contact_in_a_patchy_plume_and_is_reproducible():
     assert [(d.time_s, d.behaviour, d.waypoints_m) for d in a.record] == \
            [(d.time_s, d.behaviour, d.waypoints_m) for d in b.record]
     assert math.isfinite(a.compute_s) and a.compute_s > 0
+
+
+@pytest.mark.parametrize("watched", ["visitor", "debug"])
+def test_a_watched_tree_ticks_through_py_trees_and_decides_the_same(watched, monkeypatch):
+    """With a visitor attached (or py_trees logging at DEBUG) the mission ticks through py_trees' own
+    ``tick`` instead of the nodes' ``run``; the decisions are the same."""
+    import py_trees
+
+    def decisions(watch: bool):
+        agent, sensor = KinematicAgent(*START), ScriptedSensor()
+        belief = ParticleBelief(SEARCH, rng=np.random.default_rng(3), **GEOMETRY)
+        mission = Mission("hybrid", agent, sensor, belief, SEARCH, PARAMS)
+        visitor = py_trees.visitors.SnapshotVisitor()
+        if watch and watched == "visitor":
+            mission.tree.visitors.append(visitor)
+        with monkeypatch.context() as m:
+            if watch and watched == "debug":
+                m.setattr(py_trees.logging, "level", py_trees.logging.Level.DEBUG)
+            run_episode(mission, agent, sensor, PLUME, max_time_s=300.0)
+        return [(d.time_s, d.behaviour, d.goal_m) for d in mission.record], visitor.visited
+
+    fast, seen_fast = decisions(False)
+    slow, seen_slow = decisions(True)
+    assert fast and slow == fast
+    assert not seen_fast and (seen_slow or watched == "debug")  # the visitor saw the nodes go by

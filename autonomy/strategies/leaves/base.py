@@ -13,7 +13,7 @@ is abandoned. py_trees' own timers read the wall clock and are not used.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 import py_trees
@@ -96,6 +96,15 @@ class OslBehaviour(py_trees.behaviour.Behaviour):
             self.stop(new_status)
         self.status = new_status
         return new_status
+
+    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
+        """py_trees' ``Behaviour.tick`` protocol (yield self once ticked) around :meth:`run`, for trees ticked
+        by py_trees' ``tick`` (visitors attached); py_trees' own tick while its log level is DEBUG."""
+        if py_trees.logging.level is DEBUG:
+            yield from super().tick()
+            return
+        self.run()
+        yield self
 
     def stop(self, new_status: Status) -> None:
         """py_trees' ``Behaviour.stop`` (terminate, take the status, a fresh iterator) without its debug
