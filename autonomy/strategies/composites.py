@@ -5,7 +5,7 @@ same initialise / terminate / stop calls in the same order) with two additions: 
 debug message py_trees formats on every call whatever the log level, and :meth:`run`, one tick that
 returns the status instead of yielding every node it ticks (py_trees' ``tick`` is a chain of
 generators: each node ticked is handed up through every ancestor, and one generator is made per
-node per tick, about half of a tick's cost in the strategies' trees). The mission ticks with
+node per tick: dropping it took ``benchmarks.tree`` from 4.2-4.8x to 5.1-5.8x its legacy path). The mission ticks with
 ``run`` when nothing watches the nodes go by (no visitor or tick handler, py_trees' log
 level above DEBUG) and with py_trees' ``tick`` otherwise. ``run`` covers the configurations the
 strategies use (Selector and Sequence without memory, every Parallel policy); others tick through
@@ -32,6 +32,7 @@ def runs_fast(root: Behaviour) -> bool:
 
 
 def _tick_slowly(node: Behaviour) -> Status:
+    """A configuration ``run`` does not cover: py_trees' own tick."""
     node.tick_once()
     return node.status
 
