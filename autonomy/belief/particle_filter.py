@@ -572,15 +572,8 @@ class ParticleBelief:
         """The model's concentration (g/m^3) at the sensor at ``(x_m, y_m)`` for each row of ``theta``
         ((N, 5) or (5,)), in this belief's geometry and flow; returns shape (N,)."""
         th = as_theta(theta)
-        kernel = self._kernels.get(th.shape[0])
-        if kernel is None:
-            s = self.search
-            kernel = self._kernels[th.shape[0]] = PlumeKernel(
-                th.shape[0], flow_speed_mps=s.flow_speed_mps, flow_direction_rad=s.flow_direction_rad,
-                water_depth_m=self.water_depth_m, sensor_depth_m=self.sensor_depth_m,
-                source_depth_m=self.source_depth_m)
         out = np.empty(th.shape[0])
-        kernel.evaluate_theta(float(x_m), float(y_m), np.ascontiguousarray(th.T), out)
+        self._kernel(th.shape[0]).evaluate_theta(float(x_m), float(y_m), np.ascontiguousarray(th.T), out)
         return out
 
     def predict_cloud(self, points: np.ndarray) -> np.ndarray:
@@ -590,26 +583,30 @@ class ParticleBelief:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         if not np.all(np.isfinite(pts)):
             raise ValueError(f"predict_cloud: points must be finite, got {points!r}")
-        n = self.n_particles
-        if n not in self._kernels:
-            self.predict(0.0, 0.0, self.particles)
-        kernel = self._kernels[n]
+        kernel = self._kernel(self.n_particles)
         kernel.k[:] = self._plume.k
-        out = np.empty((pts.shape[0], n))
+        out = np.empty((pts.shape[0], self.n_particles))
         for row, (x, y) in zip(out, pts, strict=True):
             kernel.evaluate(float(x), float(y), row)
         return out
+
+    def _kernel(self, n: int) -> PlumeKernel:
+        """A scratch model kernel for ``n`` particles in this belief's geometry (made once per size)."""
+        kernel = self._kernels.get(n)
+        if kernel is None:
+            s = self.search
+            kernel = self._kernels[n] = PlumeKernel(
+                n, flow_speed_mps=s.flow_speed_mps, flow_direction_rad=s.flow_direction_rad,
+                water_depth_m=self.water_depth_m, sensor_depth_m=self.sensor_depth_m,
+                source_depth_m=self.source_depth_m)
+        return kernel
 
     def predict_one(self, x_m: float, y_m: float, theta: np.ndarray) -> float:
         """:meth:`predict` for one ``theta`` (5,) (the same number), without its checks and allocations
         beyond the first call: for the metrics, which ask it of the cloud's own (valid) mean."""
         if not (theta.shape == (5,) and theta[D_Y] > 0.0 and theta[D_Z] > 0.0):
             raise ValueError(f"predict_one: theta must be [x_s, y_s, Q, D_y, D_z] with D_y, D_z > 0, got {theta!r}")
-        kernel = self._kernels.get(1)
-        if kernel is None:
-            self.predict(x_m, y_m, theta)
-            kernel = self._kernels[1]
-        kernel.evaluate_theta(float(x_m), float(y_m), theta.reshape(5, 1), self._out_one)
+        self._kernel(1).evaluate_theta(float(x_m), float(y_m), theta.reshape(5, 1), self._out_one)
         return float(self._out_one[0])
 
     @property

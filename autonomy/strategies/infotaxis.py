@@ -50,15 +50,13 @@ def _source_cells(x: np.ndarray, y: np.ndarray, cell_m: float, cells: np.ndarray
     from a table over the keys' range (a sort when that range is much larger than the cloud)."""
     n = x.shape[0]
     x_min, y_min = x.min(), y.min()
-    i_max = 0
-    j_max = 0
+    j = np.empty(n, dtype=np.int64)
     for p in range(n):  # (x - min) / cell, floored, as numpy computes it
         cells[p] = int(math.floor((x[p] - x_min) / cell_m))
-        i_max = max(i_max, cells[p])
-        j_max = max(j_max, int(math.floor((y[p] - y_min) / cell_m)))
-    width = j_max + 1
+        j[p] = int(math.floor((y[p] - y_min) / cell_m))
+    i_max, width = cells.max(), j.max() + 1
     for p in range(n):
-        cells[p] = cells[p] * width + int(math.floor((y[p] - y_min) / cell_m))
+        cells[p] = cells[p] * width + j[p]
     n_keys = (i_max + 1) * width
     if n_keys > 16 * n:
         keys = np.unique(cells)

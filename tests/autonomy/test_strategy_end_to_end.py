@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import py_trees
 import pytest
 
 from autonomy.belief.particle_filter import ParticleBelief
@@ -88,8 +89,6 @@ def test_hybrid_switches_with_contact_in_a_patchy_plume_and_is_reproducible():
 def test_a_watched_tree_ticks_through_py_trees_and_decides_the_same(watched, monkeypatch):
     """With a visitor attached (or py_trees logging at DEBUG) the mission ticks through py_trees' own
     ``tick`` instead of the nodes' ``run``; the decisions are the same."""
-    import py_trees
-
     def decisions(watch: bool):
         agent, sensor = KinematicAgent(*START), ScriptedSensor()
         belief = ParticleBelief(SEARCH, rng=np.random.default_rng(3), **GEOMETRY)
