@@ -7,9 +7,10 @@ Prints, per (scenario, strategy), the success rate, mean travelled distance, sea
 ratio, decisions, switches and the outcomes (EpisodeSeed(OSL_SEED, k, run), k the scenario's place in s1,
 s2, s3, mondego, whichever are listed; OSL_SEED defaults to 0). Two worker processes (OSL_WORKERS to change);
 OSL_STRATEGY="contact_hold_s=2", OSL_SEARCH="likelihood=censored,sigma_m_gpm3=1" and
-OSL_PLUME="sinking_speed_mps=0.04" override strategy, search and plume parameters. OSL_MODE=dynamic flies the
-boat's hull and autopilot logic in-process (the SITL's physics), and OSL_SITL_SEEDS=1 makes run k the SITL
-mission of seed OSL_SEED + k (EpisodeSeed(OSL_SEED + k, 0, 0)), as `osl demo --missions` numbers them.
+OSL_PLUME="sinking_speed_mps=0.04" override strategy, search and plume parameters (a range as low:high, e.g.
+OSL_SEARCH="prior_q_gps=1:20"). OSL_MODE=dynamic flies the boat's hull and autopilot logic in-process (the
+SITL's physics), and OSL_SITL_SEEDS=1 makes run k the SITL mission of seed OSL_SEED + k (EpisodeSeed(OSL_SEED + k,
+0, 0)), as `osl demo --missions` numbers them.
 """
 
 from __future__ import annotations
@@ -39,7 +40,9 @@ def overrides(variable: str) -> dict[str, float | str]:
     return {k.strip(): _value(v.strip()) for k, v in pairs}
 
 
-def _value(text: str) -> float | str:
+def _value(text: str) -> float | str | tuple[float, ...]:
+    if ":" in text:  # a range, e.g. prior_q_gps=1:20
+        return tuple(float(v) for v in text.split(":"))
     try:
         return float(text)
     except ValueError:
