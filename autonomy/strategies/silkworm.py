@@ -1,7 +1,8 @@
 """Silkworm-Moth (Ishida et al., the paper's section 3.1): surge upflow on every detection onset (and
 again at the end of a surge while still detecting), cast crossflow when contact is lost, then a
-widening square spiral to reacquire. Fixed parameters from the scenario: surge length l_s, cast
-angle alpha_c from upflow and cast length l_c, the number of cast legs and the spiral growth.
+widening square spiral around the last detection to reacquire. Fixed parameters from the scenario:
+surge length l_s, cast angle alpha_c from upflow and cast length l_c, the number of cast legs and the
+spiral growth.
 No belief is needed (if one is given, Sensing still updates it).
 """
 
@@ -17,6 +18,7 @@ from autonomy.strategies.branches import plume_search_branch, reactive_branch
 from autonomy.strategies.leaves.base import Condition
 from autonomy.strategies.leaves.decide import Decide
 from autonomy.strategies.leaves.perceive import OdourDetected
+from autonomy.strategies.moves import Point
 from autonomy.strategies.records import Behaviour
 from autonomy.strategies.state import Move
 
@@ -73,10 +75,13 @@ class CastCrossflow(Decide):
 
 
 class SpiralLeg(Decide):
-    """A square spiral starting upflow and turning left, each pair of legs ``spiral_step_m`` longer."""
+    """The paper's "increasing spirals to resample previous detection zones": back to where contact was
+    last made, then a square spiral around it, starting upflow and turning left, each pair of legs
+    ``spiral_step_m`` longer. Leg k's goal is the spiral's k-th corner (absolute, so the hull's
+    acceptance radius does not make the spiral drift)."""
 
     behaviour = Behaviour.SPIRAL
-    READS = (*Decide.READS, "moth/spiral_legs")
+    READS = (*Decide.READS, "moth/spiral_legs", "state/memory")
     WRITES = (*Decide.WRITES, "moth/spiral_legs")
 
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
@@ -85,10 +90,22 @@ class SpiralLeg(Decide):
     def decide(self) -> Move:
         k = self.bb.get("moth/spiral_legs")
         self.bb.set("moth/spiral_legs", k + 1)
-        heading = moves.upflow_rad(self.search.flow_direction_rad) + k * math.pi / 2
-        length = self.params.spiral_step_m * (k // 2 + 1)
-        goal = moves.leg(self.helm.position_m(), heading, length)
-        return Move((goal,), {"leg": k, "length_m": length, "angle_rad": heading})
+        here = self.helm.position_m()
+        memory = self.bb.get("state/memory")
+        centre = memory[-1].position_m if memory else here
+        goal = spiral_corner(centre, k, self.params.spiral_step_m, moves.upflow_rad(self.search.flow_direction_rad))
+        return Move((goal,), {"leg": k, "length_m": moves.distance_m(here, goal),
+                              "angle_rad": math.atan2(goal[1] - here[1], goal[0] - here[0])})
+
+
+def spiral_corner(centre: Point, k: int, step_m: float, first_heading_rad: float) -> Point:
+    """Corner ``k`` of a square spiral around ``centre``: corner 0 is the centre, leg j (from corner j to
+    j + 1) heads ``first_heading_rad + j pi / 2`` and is ``step_m * (j // 2 + 1)`` long."""
+    x, y = centre
+    for j in range(k):
+        heading, length = first_heading_rad + j * math.pi / 2, step_m * (j // 2 + 1)
+        x, y = x + length * math.cos(heading), y + length * math.sin(heading)
+    return (x, y)
 
 
 def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py_trees.behaviour.Behaviour:

@@ -8,6 +8,7 @@ import pytest
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import Behaviour, Mission, MissionStatus, Trigger
+from autonomy.strategies.silkworm import spiral_corner
 from tests.support.strategy import KinematicAgent, ScriptedSensor, StaticPlume, run_episode
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
@@ -65,11 +66,14 @@ def test_surge_cast_spiral_and_preemption():
         s.reading(0.0, arrive=True)
         spiral.append(s.last())
     assert [d.behaviour for d in spiral] == [Behaviour.SPIRAL] * 5
+    # back to the last detection (where the surge started), then a square spiral around it: leg j heads
+    # upflow + j * 90 degrees and is spiral_step_m * (j // 2 + 1) long
+    assert spiral[0].goal_m == pytest.approx(surge.position_m)
     step = PARAMS.spiral_step_m
-    got = [heading_and_length(d) for d in spiral]
-    for k, (heading, length) in enumerate(got):
-        assert math.cos(heading - (UPFLOW + k * math.pi / 2)) == pytest.approx(1.0)
-        assert length == pytest.approx(step * (k // 2 + 1))
+    for j, d in enumerate(spiral[1:]):
+        heading, length = heading_and_length(d)
+        assert math.cos(heading - (UPFLOW + j * math.pi / 2)) == pytest.approx(1.0)
+        assert length == pytest.approx(step * (j // 2 + 1))
     s.reading(3.0)  # a new detection mid-leg pre-empts the spiral at once
     assert s.last().behaviour is Behaviour.SURGE and s.last().trigger is Trigger.DETECTION
     assert agent.goal == s.last().goal_m
@@ -91,3 +95,9 @@ def test_silkworm_finds_the_source_in_a_steady_plume():
     outcome = run_episode(mission, agent, sensor, plume, max_time_s=1200.0)
     assert outcome.found(), outcome
     assert mission.record.counts().by_behaviour.get("surge", 0) > 3
+
+
+def test_spiral_corners_around_the_centre():
+    corners = [spiral_corner((10.0, 5.0), k, 2.0, 0.0) for k in range(7)]
+    expected = [(10, 5), (12, 5), (12, 7), (8, 7), (8, 3), (14, 3), (14, 9)]
+    assert corners == [pytest.approx(c) for c in expected]
