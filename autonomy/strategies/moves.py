@@ -153,6 +153,16 @@ def ellipse_waypoints(centre: Point, r_along_m: float, r_across_m: float, flow_d
     return tuple(point(phases[(first + k) % n_points]) for k in range(n_points + 1))
 
 
+def spiral_corner(centre: Point, k: int, step_m: float, first_heading_rad: float) -> Point:
+    """Corner ``k`` of a square spiral around ``centre``: corner 0 is the centre, leg j (from corner j to
+    j + 1) heads ``first_heading_rad + j pi / 2`` and is ``step_m * (j // 2 + 1)`` long."""
+    x, y = centre
+    for j in range(k):
+        heading, length = first_heading_rad + j * math.pi / 2, step_m * (j // 2 + 1)
+        x, y = x + length * math.cos(heading), y + length * math.sin(heading)
+    return (x, y)
+
+
 def path_length_m(start: Point, waypoints: tuple[Point, ...]) -> float:
     total, here = 0.0, start
     for p in waypoints:

@@ -18,7 +18,6 @@ from autonomy.strategies.branches import plume_search_branch, reactive_branch
 from autonomy.strategies.leaves.base import Condition
 from autonomy.strategies.leaves.decide import Decide
 from autonomy.strategies.leaves.perceive import OdourDetected
-from autonomy.strategies.moves import Point
 from autonomy.strategies.records import Behaviour
 from autonomy.strategies.state import Move
 
@@ -93,19 +92,10 @@ class SpiralLeg(Decide):
         here = self.helm.position_m()
         memory = self.bb.get("state/memory")
         centre = memory[-1].position_m if memory else here
-        goal = spiral_corner(centre, k, self.params.spiral_step_m, moves.upflow_rad(self.search.flow_direction_rad))
+        upflow = moves.upflow_rad(self.search.flow_direction_rad)
+        goal = moves.spiral_corner(centre, k, self.params.spiral_step_m, upflow)
         return Move((goal,), {"leg": k, "length_m": moves.distance_m(here, goal),
                               "angle_rad": math.atan2(goal[1] - here[1], goal[0] - here[0])})
-
-
-def spiral_corner(centre: Point, k: int, step_m: float, first_heading_rad: float) -> Point:
-    """Corner ``k`` of a square spiral around ``centre``: corner 0 is the centre, leg j (from corner j to
-    j + 1) heads ``first_heading_rad + j pi / 2`` and is ``step_m * (j // 2 + 1)`` long."""
-    x, y = centre
-    for j in range(k):
-        heading, length = first_heading_rad + j * math.pi / 2, step_m * (j // 2 + 1)
-        x, y = x + length * math.cos(heading), y + length * math.sin(heading)
-    return (x, y)
 
 
 def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py_trees.behaviour.Behaviour:

@@ -171,3 +171,9 @@ def test_hybrid_crossflow_angle_narrows_from_gamma_as_the_belief_converges():
     goal, _, angle = moves.crossflow_goal((0.0, 0.0), (10.0, 0.0), 5.0, 1, math.pi, p, gamma_deg=30.0)
     assert angle == pytest.approx(math.radians(30.0))
     assert goal == pytest.approx((5 * math.cos(angle), 5 * math.sin(angle)))
+
+
+def test_spiral_corners_around_the_centre():
+    corners = [moves.spiral_corner((10.0, 5.0), k, 2.0, 0.0) for k in range(7)]
+    expected = [(10, 5), (12, 5), (12, 7), (8, 7), (8, 3), (14, 3), (14, 9)]
+    assert corners == [pytest.approx(c) for c in expected]

@@ -8,7 +8,6 @@ import pytest
 
 from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import Behaviour, Mission, MissionStatus, Trigger
-from autonomy.strategies.silkworm import spiral_corner
 from tests.support.strategy import KinematicAgent, ScriptedSensor, StaticPlume, run_episode
 
 SEARCH = SearchParams(prior_x_m=(50.0, 200.0), prior_y_m=(-15.0, 15.0))
@@ -96,8 +95,3 @@ def test_silkworm_finds_the_source_in_a_steady_plume():
     assert outcome.found(), outcome
     assert mission.record.counts().by_behaviour.get("surge", 0) > 3
 
-
-def test_spiral_corners_around_the_centre():
-    corners = [spiral_corner((10.0, 5.0), k, 2.0, 0.0) for k in range(7)]
-    expected = [(10, 5), (12, 5), (12, 7), (8, 7), (8, 3), (14, 3), (14, 9)]
-    assert corners == [pytest.approx(c) for c in expected]
