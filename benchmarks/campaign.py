@@ -11,7 +11,7 @@ RUNS (scenario, run) groups of the strategies per scenario, the group's time spl
 the probes' samples, the boats' moves, the strategies' own computation and the rest; the river's cost per
 step in the group beside the same river stepped alone; and the paper's design projected from it, e.g.
 
-    python -m benchmarks.campaign --modes kinematic --scenarios s1 --runs 1 --sharing 0 --breakdown 4 \
+    python -m benchmarks.campaign --modes kinematic --scenarios s1 --runs 1 --sharing 0 --breakdown 4 \\
         --strategies fast_cognitive,hybrid,infotaxis,silkworm
 
 The paper's design measured end to end is ``osl campaign`` (README).
