@@ -6,7 +6,7 @@ Prints one row per (mode, scenario, strategy) and, for kinematic mode, the proje
 the paper's design (200 runs x S1-S3 x the strategies given) on this machine's cores. Then the
 campaign's way (``--sharing``): the strategies of each (scenario, run) in one shared river
 (``simulate_together``) against the same episodes one at a time, in the same process: episodes per
-minute both ways and the ratio. Then where a campaign's processor time goes (``--breakdown RUNS``): for
+minute both ways and the ratio. Then where a campaign's time goes (``--breakdown RUNS``): for
 RUNS (scenario, run) groups of the strategies per scenario, the group's time split into its river's steps,
 the probes' samples, the boats' moves, the strategies' own computation and the rest; the river's cost per
 step in the group beside the same river stepped alone; and the paper's design projected from it, e.g.
@@ -38,7 +38,7 @@ def main() -> None:
     parser.add_argument("--sharing", type=int, default=2, metavar="RUNS",
                         help="runs per S1-S3 scenario for the shared-river comparison (0: skip)")
     parser.add_argument("--breakdown", type=int, default=0, metavar="RUNS",
-                        help="runs per S1-S3 scenario for the processor-time breakdown (0: skip)")
+                        help="runs per S1-S3 scenario for the time breakdown (0: skip)")
     args = parser.parse_args()
     scenarios = [load_scenario(s) for s in args.scenarios.split(",")]
     strategies = args.strategies.split(",")
@@ -97,54 +97,57 @@ def sharing(runs: int, strategies: list[str]) -> None:
 
 
 def breakdown(runs: int, strategies: list[str]) -> None:
-    """Processor time per (scenario, run) group of ``strategies``, split by timing the river's steps, the
-    probes' samples and the boats' moves where they run (``River.step``, ``World._sample`` and ``World.move``
-    wrapped for the measurement), the strategies' own computation (the records' ``computation_time_s``) and the
-    rest (the loop, the search's logging and routing); then the same river stepped alone for as many steps, and
-    the paper's design (200 runs) projected."""
+    """Time per (scenario, run) group of ``strategies``, split by timing the river's steps, the probes' samples
+    and the boats' moves where they run (``River.step``, ``World._sample`` and ``World.move`` wrapped for the
+    measurement), the strategies' own computation (the records' ``computation_time_s``) and the rest (the loop,
+    the search's logging and routing); then the same river stepped alone for as many steps, and the paper's
+    design (200 runs) projected. Wall-clock times (``perf_counter``, cheap enough to take around every step):
+    run it on an idle core; the records' computation times are processor times."""
     from sitl import world
 
-    spent = {"river": 0.0, "probes": 0.0, "boats": 0.0}
-    originals = {"river": (world.River, "step"), "probes": (world.World, "_sample"), "boats": (world.World, "move")}
+    timed_methods = {"river": (world.River, "step"), "probes": (world.World, "_sample"), "boats": (world.World, "move")}
+    originals = {part: getattr(cls, name) for part, (cls, name) in timed_methods.items()}
+    spent = dict.fromkeys(timed_methods, 0.0)
 
-    def timed(part: str, fn):
+    def timed(part: str):
+        method = originals[part]
+
         def wrapper(*args):
-            c0 = time.perf_counter()
-            fn(*args)
-            spent[part] += time.perf_counter() - c0
+            t0 = time.perf_counter()
+            method(*args)
+            spent[part] += time.perf_counter() - t0
         return wrapper
 
-    saved = {part: getattr(cls, name) for part, (cls, name) in originals.items()}
-    print(f"\nwhere a group's processor time goes ({', '.join(strategies)}; seed 2026, runs 1-{runs}; "
-          "seconds per group; the river per step in the group and alone)")
+    print(f"\nwhere a group's time goes ({', '.join(strategies)}; seed 2026, runs 1-{runs}; seconds per group; "
+          "the river per step in the group and alone)")
     print(f"{'scenario':9} {'group':>6} {'river':>11} {'probes':>11} {'boats':>11} {'strategies':>11} {'the rest':>11}"
           f" {'steps':>6} {'us/step':>8} {'alone':>6}")
     total = river_total = 0.0
     for s_index, name in enumerate(("s1", "s2", "s3")):
         scenario = load_scenario(name)
-        sums = dict.fromkeys(("group", "river", "probes", "boats", "own", "steps", "alone"), 0.0)
+        sums = dict.fromkeys(("group", *timed_methods, "own", "steps", "alone"), 0.0)
         for run in range(1, runs + 1):
             seed = EpisodeSeed(2026, s_index, run)
             spent.update(dict.fromkeys(spent, 0.0))
-            for part, (cls, attr) in originals.items():
-                setattr(cls, attr, timed(part, saved[part]))
+            for part, (cls, attr) in timed_methods.items():
+                setattr(cls, attr, timed(part))
             try:
-                c0 = time.perf_counter()
+                t0 = time.perf_counter()
                 episodes = simulate_together(scenario, strategies, seed)
-                sums["group"] += time.perf_counter() - c0
+                sums["group"] += time.perf_counter() - t0
             finally:
-                for part, (cls, attr) in originals.items():
-                    setattr(cls, attr, saved[part])
-            for part in spent:
-                sums[part] += spent[part]
+                for part, (cls, attr) in timed_methods.items():
+                    setattr(cls, attr, originals[part])
+            for part, seconds in spent.items():
+                sums[part] += seconds
             sums["own"] += sum(e.measures["computation_time_s"] for e in episodes)
             n = episodes[0].world.river.steps
             sums["steps"] += n
             river = build_river(scenario, seed)  # the same river again, spun up, then stepped as often alone
-            c0 = time.perf_counter()
+            t0 = time.perf_counter()
             for _ in range(n):
                 river.step()
-            sums["alone"] += time.perf_counter() - c0
+            sums["alone"] += time.perf_counter() - t0
         m = {k: v / runs for k, v in sums.items()}
         rest = m["group"] - m["river"] - m["probes"] - m["boats"] - m["own"]
         total, river_total = total + m["group"], river_total + m["river"]
@@ -152,8 +155,9 @@ def breakdown(runs: int, strategies: list[str]) -> None:
         print(f"{scenario.id:9} {m['group']:6.2f} {cells} {rest:5.2f} ({100 * rest / m['group']:2.0f}%) "
               f"{m['steps']:6.0f} {1e6 * m['river'] / m['steps']:8.1f} {1e6 * m['alone'] / m['steps']:6.1f}")
     cores = os.cpu_count() or 1
-    print(f"paper design projected: {200 * total / 60:.1f} processor minutes ({200 * river_total / 60:.1f} of them "
+    print(f"paper design projected: {200 * total / 60:.1f} core-minutes ({200 * river_total / 60:.1f} of them "
           f"rivers), {200 * total / 60 / cores:.1f} min on {cores} cores if every core is busy")
+
 
 if __name__ == "__main__":
     main()
