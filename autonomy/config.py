@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-LIKELIHOODS: tuple[str, ...] = ("gaussian", "censored", "intermittent")
+LIKELIHOODS: tuple[str, ...] = ("gaussian", "censored", "intermittent", "detection")
 """The belief's measurement models (``autonomy.belief.particle_filter``); "gaussian" is the paper's."""
 
 
@@ -50,6 +50,14 @@ class SearchParams:
         default=0.1, metadata=spec("censored and intermittent likelihoods: chance P_m that the plume is there but "
                                    "no filament is at the probe", "",
                                    gt=0, max=1)
+    )
+    detection_scale_gpm3: float = field(
+        default=3.0, metadata=spec("detection likelihood: the modelled mean concentration c_0 at which a reading "
+                                   "reaches tau_d with probability 1 - 1/e (p = 1 - exp(-C / c_0))", "g/m^3", gt=0)
+    )
+    false_alarm_probability: float = field(
+        default=0.01, metadata=spec("detection likelihood: chance epsilon of a reading at or above tau_d where the "
+                                    "model puts no plume", "", gt=0, max=1)
     )
     likelihood: str = field(
         default="gaussian", metadata=spec("measurement model of the belief: " + ", ".join(LIKELIHOODS)

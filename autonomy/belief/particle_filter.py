@@ -13,6 +13,11 @@ common to all particles:
   reading of ~0 inside a modelled plume costs at most ``-log P_m``, and a detection is explained by
   a filament of ``C / (1 - P_m)``, not by ``C`` itself. Measured (kinematic, hybrid and
   fast_cognitive): on mondego no better than the Gaussian at the same sigma_m; on s3 much worse.
+- ``"detection"``: only whether a reading reaches ``tau_d`` counts, as a Poisson encounter with
+  filaments whose rate is proportional to the modelled mean (the "hits" of Vergassola et al. 2007):
+  ``p(z >= tau_d | C) = 1 - (1 - eps) exp(-C / c_0)``, ``p(z < tau_d | C) = (1 - eps) exp(-C / c_0)``,
+  ``c_0`` ``detection_scale_gpm3``, ``eps`` ``false_alarm_probability`` (a detection where the model puts
+  no plume). A time-averaged model cannot say how high a filament reads, only how often one comes.
 
 Weights live as log-weights. One update adds to each log-weight its log-likelihood relative to
 that of a particle predicting ``C = 0``, so particles that cannot see the reading (upstream of the
@@ -78,8 +83,8 @@ _REBASE_LOW = 1e-100
 _INV_SQRT_2PI = 0.3989422804014327
 
 # Layout of the parameter vector handed to the kernel.
-P_SIGMA, P_TAU, P_PMISS, P_MODE, P_LOG_P0 = range(5)
-N_PARAMS = 5
+P_SIGMA, P_TAU, P_PMISS, P_MODE, P_LOG_P0, P_C0, P_EPS = range(7)
+N_PARAMS = 7
 # Layout of the state vector.
 S_SHIFT, S_SUM_W, S_SUM_W2 = range(3)
 
@@ -127,6 +132,17 @@ def intermittent_gain(c: float, z: float, par: np.ndarray) -> float:
     return math.log(pm + (1.0 - pm) * math.exp(x))
 
 
+@njit(cache=True, error_model="numpy")
+def detection_gain(c: float, detected: bool, par: np.ndarray) -> float:
+    """log p(z | C = c) - log p(z | C = 0) of the detection likelihood: ``-c / c_0`` for a reading below
+    tau_d, ``log(1 + (1 - eps) (1 - exp(-c / c_0)) / eps)`` for one at or above it."""
+    x = c / par[P_C0]
+    if not detected:
+        return -x
+    eps = par[P_EPS]
+    return math.log1p(-(1.0 - eps) / eps * math.expm1(-x))
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _apply_gains(ids: np.ndarray, gains: np.ndarray, count: int, shift: float, logw: np.ndarray, w: np.ndarray,
                  llh: np.ndarray) -> None:
@@ -169,8 +185,12 @@ def _apply_dense(c: np.ndarray, z: float, mode: int, par: np.ndarray, shift: flo
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _gains(c: np.ndarray, count: int, z: float, mode: int, par: np.ndarray) -> None:
     """Replace the concentrations ``c[:count]`` by their log-likelihood gains: ``mode`` 0 Gaussian,
-    1 censored (a reading below tau_d), 2 intermittent."""
-    if mode == 1:
+    1 censored (a reading below tau_d), 2 intermittent, 3 detection."""
+    if mode == 3:
+        detected = z >= par[P_TAU]
+        for t in range(count):
+            c[t] = detection_gain(c[t] if c[t] > FLUSH else 0.0, detected, par)
+    elif mode == 1:
         for t in range(count):
             c[t] = censored_gain(c[t] if c[t] > FLUSH else 0.0, par)
     elif mode == 2:
@@ -202,6 +222,9 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
         lin, quad = (1.0 - pm) * _INV_SQRT_2PI / (sigma * pm), 0.0
     elif mode == 2:  # |gain| <= |x| with the filament concentration C / (1 - P_m)
         lin, quad = z / ((1.0 - pm) * sigma * sigma), 1.0 / (2.0 * (1.0 - pm) * (1.0 - pm) * sigma * sigma)
+    elif mode == 3:  # |gain| <= C / c_0, and log(1 + a (1 - e^-x)) <= a x for a detection
+        eps = par[P_EPS]
+        lin, quad = ((1.0 - eps) / eps if z >= par[P_TAU] else 1.0) / par[P_C0], 0.0
     else:
         lin, quad = z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
     n_keep = plume_prepare(x, y, cos_d, sin_d, k, geo, lin, quad, DELTA_SKIP)
@@ -472,6 +495,8 @@ class ParticleBelief:
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         for name, ok in (("miss_probability", 0 < search.miss_probability <= 1),
+                         ("false_alarm_probability", 0 < search.false_alarm_probability <= 1),
+                         ("detection_scale_gpm3", search.detection_scale_gpm3 > 0),
                          ("n_particles", search.n_particles >= 1), ("kernel_bandwidth", search.kernel_bandwidth >= 0)):
             if not ok:
                 raise ValueError(f"search.{name} out of range: {getattr(search, name)!r}")
@@ -497,6 +522,7 @@ class ParticleBelief:
         self._plume.set_particles(self._theta)
         par = np.zeros(N_PARAMS)
         par[P_SIGMA], par[P_TAU], par[P_PMISS] = search.sigma_m_gpm3, search.tau_d_gpm3, search.miss_probability
+        par[P_C0], par[P_EPS] = search.detection_scale_gpm3, search.false_alarm_probability
         par[P_MODE] = float(LIKELIHOODS.index(likelihood))
         if likelihood == "intermittent" and not search.miss_probability < 1:
             raise ValueError("search.miss_probability must be below 1 for the intermittent likelihood")

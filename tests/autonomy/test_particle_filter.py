@@ -48,13 +48,16 @@ def reference_log_likelihood(b: ParticleBelief, x: float, y: float, z: float) ->
     if b.likelihood == "censored" and z < s.tau_d_gpm3:
         cdf = 0.5 * np.array([math.erfc((ci - s.tau_d_gpm3) / (s.sigma_m_gpm3 * math.sqrt(2))) for ci in c])
         return np.log(s.miss_probability + (1 - s.miss_probability) * cdf)
+    if b.likelihood == "detection":  # Poisson encounters: p(z >= tau_d) = 1 - (1 - eps) exp(-C / c_0)
+        log_miss = math.log(1 - s.false_alarm_probability) - c / s.detection_scale_gpm3
+        return np.log1p(-np.exp(log_miss)) if z >= s.tau_d_gpm3 else log_miss
     if b.likelihood == "intermittent":  # the mixture, term by term
         pm, var = s.miss_probability, s.sigma_m_gpm3**2
         return np.logaddexp(math.log(pm) - z**2 / (2 * var), math.log(1 - pm) - (z - c / (1 - pm)) ** 2 / (2 * var))
     return -((z - c) ** 2) / (2 * s.sigma_m_gpm3**2)
 
 
-@pytest.mark.parametrize("likelihood", ["gaussian", "censored", "intermittent"])
+@pytest.mark.parametrize("likelihood", ["gaussian", "censored", "intermittent", "detection"])
 def test_update_kernel_matches_numpy_reference(likelihood):
     b = ParticleBelief(NEVER_RESAMPLE, rng=np.random.default_rng(4), likelihood=likelihood, **GEO)
     truth = np.array([120.0, 1.0, 200.0, 0.05, 0.03])

@@ -140,7 +140,7 @@ def test_env_var_folder(tmp_path, monkeypatch):
 def test_unknown_likelihood_is_refused(tmp_path):
     text = re.sub(r"(\[search\][^\n]*\n)", r'\1likelihood = "poisson"\n', S1_TEXT, count=1)
     msg = _bad(tmp_path, text)
-    assert "likelihood must be one of gaussian, censored, intermittent, got 'poisson'" in msg
+    assert "likelihood must be one of gaussian, censored, intermittent, detection, got 'poisson'" in msg
 
 
 def test_the_paper_scenarios_keep_the_gaussian_likelihood():

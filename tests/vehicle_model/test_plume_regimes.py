@@ -132,3 +132,28 @@ def test_mondego_matches_the_field_measurements():
     tau_uScm = s.search.tau_d_gpm3 * s.sensor.uScm_per_gpm3
     assert (peaks[:, 3] >= tau_uScm).mean() > 0.2
     assert (np.array(at_start) >= s.search.tau_d_gpm3).mean() < 0.05
+
+
+def test_mondego_detection_rate_follows_the_mean_as_poisson_encounters():
+    """The ``detection`` likelihood's premise on this site: at a point, the fraction of 2 Hz samples at or
+    above tau_d is ``1 - exp(-C / c_0)`` of the time-averaged concentration C there, c_0 a few g/m^3
+    (3.4-5.4 unlagged here; 2.7-3.5 through the probe's lag, docs/calibration.md, session 12), across two
+    decades of C from 3 to 35 m downflow."""
+    s = load_scenario("mondego")
+    rng = EpisodeSeed(2024, 4, 0).generator("plume")
+    state = pl.spin_up(pl.init_plume(s.domain, s.source, s.flow, s.plume, rng), rng)
+    xx, yy = np.meshgrid(s.source.x_m - np.arange(3.0, 36.0, 3.0), np.arange(-6.0, 6.5, 1.0), indexing="ij")
+    x, y = xx.ravel(), yy.ravel()
+    total, hits = np.zeros(x.size), np.zeros(x.size)
+    n = int(SECONDS * s.sensor.rate_hz)
+    for _ in range(n):
+        state = pl.advance(state, 1.0 / s.sensor.rate_hz, rng)
+        c = pl.concentration_at(state, x, y, s.sensor.depth_m)
+        total += c
+        hits += c >= s.search.tau_d_gpm3
+    mean, rate = total / n, hits / n
+    for lo, hi in ((0.02, 0.05), (0.05, 0.15), (0.15, 0.4), (0.4, 1.0), (1.0, 3.0)):
+        sel = (mean >= lo) & (mean < hi)
+        assert sel.sum() >= 5, (lo, hi)
+        c0 = -mean[sel].mean() / math.log1p(-rate[sel].mean())
+        assert 2.5 < c0 < 6.5, (lo, hi, c0)
