@@ -53,7 +53,8 @@ class SearchParams:
     )
     detection_scale_gpm3: float = field(
         default=3.0, metadata=spec("detection likelihood: the modelled mean concentration c_0 at which a reading "
-                                   "reaches tau_d with probability 1 - 1/e (p = 1 - exp(-C / c_0))", "g/m^3", gt=0)
+                                   "reaches tau_d with probability 1 - 1/e (p = 1 - exp(-C / c_0)); 3: fitted on "
+                                   "mondego's filaments (docs/calibration.md, session 12)", "g/m^3", gt=0)
     )
     false_alarm_probability: float = field(
         default=0.01, metadata=spec("detection likelihood: chance epsilon of a reading at or above tau_d where the "
