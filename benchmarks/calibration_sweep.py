@@ -4,30 +4,41 @@
     e.g. python -m benchmarks.calibration_sweep 8 s1,s2,s3 hybrid,fast_cognitive /tmp/base.json
 
 Prints, per (scenario, strategy), the success rate, mean travelled distance, search time, distance
-ratio, decisions, switches and the outcomes (EpisodeSeed(OSL_SEED, k, run), k the scenario's place in s1,
-s2, s3, mondego, whichever are listed; OSL_SEED defaults to 0). Two worker processes (OSL_WORKERS to change);
+ratio, decisions, switches and how the episodes ended (EpisodeSeed(OSL_SEED, k, run), k the scenario's
+place in s1, s2, s3, mondego, whichever are listed; OSL_SEED defaults to 0). Two worker processes (OSL_WORKERS
+to change);
 OSL_STRATEGY="contact_hold_s=2", OSL_SEARCH="likelihood=censored,sigma_m_gpm3=1" and
 OSL_PLUME="sinking_speed_mps=0.04" override strategy, search and plume parameters (a range as low:high, e.g.
 OSL_SEARCH="prior_q_gps=1:20"). OSL_MODE=dynamic flies the boat's hull and autopilot logic in-process (the
 SITL's physics), and OSL_SITL_SEEDS=1 makes run k the SITL mission of seed OSL_SEED + k (EpisodeSeed(OSL_SEED + k,
 0, 0)), as `osl demo --missions` numbers them.
+
+OSL_PROBE=mean (a diagnostic, one scenario only): every probe reads the scenario's time-averaged plume at the
+boat (3600 s of a river of seed MEAN_PLUME_SEED, sampled every 0.5 s on a 0.5 m grid at the probe's depth)
+instead of the filaments, the probe's noise and lag, the belief and the strategy unchanged: what the search
+does without intermittency.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 import os
 import sys
 import time
+from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
 import numpy as np
+from scipy.interpolate import RegularGridInterpolator
 
 from autonomy.seeding import EpisodeSeed
+from scenarios import plume_plot
 from scenarios.catalog import load_scenario
 from scenarios.episode import simulate
+from sitl.world import World
 
 ORDER = ("s1", "s2", "s3", "mondego")
 KEYS = ("success", "outcome", "travelled_distance_m", "search_time_s", "distance_ratio", "localisation_error_m",
@@ -63,11 +74,45 @@ def one(job: tuple[str, int, str, int]) -> dict:
     return {"scenario": name, "strategy": strategy, "run": run, **{k: m[k] for k in KEYS}}
 
 
+MEAN_PLUME_SEED = 300
+"""The river seed of OSL_PROBE=mean's time-averaged plume (none of the sweeps' episodes uses it)."""
+
+
+def mean_plume_sampler(maps: plume_plot.PlumeMaps):
+    """A ``World._sample`` that exposes the probe to ``maps.mean`` (bilinear, 0 outside) at the vehicle."""
+    mean_at = RegularGridInterpolator((maps.y_m, maps.x_m), maps.mean, bounds_error=False, fill_value=0.0)
+
+    def _sample(world: World) -> None:
+        x_m, y_m = world.autopilot.position_m()
+        world.concentration_gpm3 = float(mean_at((y_m, x_m)))
+        world.probe.expose(world.time_s, world.concentration_gpm3)
+
+    return _sample
+
+
+def outcome_counts(cell: list[dict]) -> str:
+    """How a cell's episodes ended, most frequent first; declarations with how many lay within the success
+    radius (the runs' own outcomes are in OUT.json)."""
+    counts = Counter(r["outcome"] for r in cell)
+    right = sum(1 for r in cell if r["outcome"] == "declared" and r["success"])
+    return ", ".join(f"{name} {n}" + (f" ({right} within the radius)" if name == "declared" else "")
+                     for name, n in counts.most_common())
+
+
 def main() -> None:
     runs, scenarios, strategies = int(sys.argv[1]), sys.argv[2].split(","), sys.argv[3].split(",")
+    probe = os.environ.get("OSL_PROBE", "filaments")
+    if probe not in ("filaments", "mean"):
+        raise SystemExit(f"OSL_PROBE must be filaments or mean, got {probe!r}")
+    if probe == "mean":
+        if len(scenarios) != 1:
+            raise SystemExit("OSL_PROBE=mean takes one scenario")
+        maps = plume_plot.simulate(load_scenario(scenarios[0]), MEAN_PLUME_SEED, 3600.0, sample_s=0.5)
+        World._sample = mean_plume_sampler(maps)  # the workers fork with it
     jobs = [(s, ORDER.index(s), st, r) for s in scenarios for st in strategies for r in range(runs)]
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(int(os.environ.get("OSL_WORKERS", "2"))) as pool:
+    workers = int(os.environ.get("OSL_WORKERS", "2"))
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:  # inherit the sampler
         rows = list(pool.map(one, jobs))
     for s in scenarios:
         for st in strategies:
@@ -81,7 +126,7 @@ def main() -> None:
                   f"decisions {np.mean([r['decisions'] for r in cell]):5.0f} "
                   f"switches {np.mean([r['behaviour_switches'] for r in cell]):5.0f} "
                   f"first detection {np.nanmean([r['first_detection_distance_m'] or math.nan for r in cell]):5.1f} m "
-                  f"outcomes {[r['outcome'] for r in cell]}")
+                  f"outcomes {outcome_counts(cell)}")
     print(f"wall {time.perf_counter() - t0:.0f} s")
     if len(sys.argv) > 4:
         with open(sys.argv[4], "w") as f:
