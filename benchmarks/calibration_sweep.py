@@ -38,7 +38,7 @@ from autonomy.seeding import EpisodeSeed
 from scenarios import plume_plot
 from scenarios.catalog import load_scenario
 from scenarios.episode import simulate
-from sitl.world import World
+from sitl.world import River
 
 ORDER = ("s1", "s2", "s3", "mondego")
 KEYS = ("success", "outcome", "travelled_distance_m", "search_time_s", "distance_ratio", "localisation_error_m",
@@ -78,16 +78,15 @@ MEAN_PLUME_SEED = 300
 """The river seed of OSL_PROBE=mean's time-averaged plume (none of the sweeps' episodes uses it)."""
 
 
-def mean_plume_sampler(maps: plume_plot.PlumeMaps):
-    """A ``World._sample`` that exposes the probe to ``maps.mean`` (bilinear, 0 outside) at the vehicle."""
+def mean_plume_concentration(maps: plume_plot.PlumeMaps):
+    """A ``River.concentration_gpm3`` that reads ``maps.mean`` (bilinear, 0 outside; the map's depth is the
+    probe's) instead of the filaments: every world's probe, truth log included, then sees the mean plume."""
     mean_at = RegularGridInterpolator((maps.y_m, maps.x_m), maps.mean, bounds_error=False, fill_value=0.0)
 
-    def _sample(world: World) -> None:
-        x_m, y_m = world.autopilot.position_m()
-        world.concentration_gpm3 = float(mean_at((y_m, x_m)))
-        world.probe.expose(world.time_s, world.concentration_gpm3)
+    def concentration_gpm3(river: River, x_m: float, y_m: float, depth_m: float) -> float:
+        return float(mean_at((y_m, x_m)))
 
-    return _sample
+    return concentration_gpm3
 
 
 def outcome_counts(cell: list[dict]) -> str:
@@ -108,11 +107,11 @@ def main() -> None:
         if len(scenarios) != 1:
             raise SystemExit("OSL_PROBE=mean takes one scenario")
         maps = plume_plot.simulate(load_scenario(scenarios[0]), MEAN_PLUME_SEED, 3600.0, sample_s=0.5)
-        World._sample = mean_plume_sampler(maps)  # the workers fork with it
+        River.concentration_gpm3 = mean_plume_concentration(maps)  # the workers fork with it
     jobs = [(s, ORDER.index(s), st, r) for s in scenarios for st in strategies for r in range(runs)]
     t0 = time.perf_counter()
     workers = int(os.environ.get("OSL_WORKERS", "2"))
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:  # inherit the sampler
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:  # they inherit OSL_PROBE
         rows = list(pool.map(one, jobs))
     for s in scenarios:
         for st in strategies:

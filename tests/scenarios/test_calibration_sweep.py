@@ -1,4 +1,4 @@
-"""benchmarks.calibration_sweep's helpers: the outcome summary and OSL_PROBE=mean's sampler."""
+"""benchmarks.calibration_sweep's helpers: the outcome summary and OSL_PROBE=mean's river."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from autonomy.seeding import EpisodeSeed
-from benchmarks.calibration_sweep import mean_plume_sampler, outcome_counts
+from benchmarks.calibration_sweep import mean_plume_concentration, outcome_counts
 from scenarios.catalog import load_scenario
 from scenarios.plume_plot import PlumeMaps
 from scenarios.worlds import build_world
@@ -25,7 +25,7 @@ def test_mean_probe_reads_the_averaged_map_at_the_boat_whatever_the_filaments_do
     xs, ys = np.arange(0.0, 100.5, 0.5), np.arange(-30.0, 30.5, 0.5)
     field = 0.01 * xs[None, :] + 0.02 * ys[:, None] + 0.5  # linear: bilinear interpolation is exact
     maps = PlumeMaps(s, xs, ys, snapshot=np.zeros_like(field), mean=field, detect_fraction=np.zeros_like(field))
-    monkeypatch.setattr(world.World, "_sample", mean_plume_sampler(maps))
+    monkeypatch.setattr(world.River, "concentration_gpm3", mean_plume_concentration(maps))
     w = build_world(s, EpisodeSeed(5, 0, 0), "kinematic")
     expected = 0.01 * s.start.x_m + 0.02 * s.start.y_m + 0.5
     readings = []
