@@ -111,6 +111,12 @@ class StrategyParams:
                                    "gap between detections is not a loss of contact (20 s: chosen on campaign seed 1 "
                                    "from 0, 2, 5, 10, 20, 30 s; docs/calibration.md, session 6)", "s", min=0)
     )
+    plume_lost_s: float = field(
+        default=300.0, metadata=spec("Hybrid: the plume counts as lost after this long without a reading >= tau_d, "
+                                     "and the Initial Plume Search runs again from where the agent is (inf: never; "
+                                     "300 s: chosen on campaign seed 1 from 120 s, 300 s and inf; "
+                                     "docs/calibration.md, session 13)", "s", gt=0)
+    )
     source_step_sigmas: float = field(
         default=3.0, metadata=spec("source-directed step l_e in estimated plume widths sigma_y", "", gt=0)
     )

@@ -11,13 +11,16 @@ class Helm:
 
     A goal goes out at once; a cancel is held until the end of the tick and dropped if another
     behaviour sends a goal in the same tick, so a move pre-empted by a new decision never stops the
-    boat in between. Sending the goal already being followed again is a no-op.
+    boat in between. A behaviour cancels only the goal it sent (``by``): a selector stops the branch
+    it leaves after the branch it enters has sent its goal. Sending the goal already being followed
+    again is a no-op.
     """
 
     def __init__(self, vehicle: Vehicle) -> None:
         self.vehicle = vehicle
         self.goal_m: Point | None = None
         self._cancel_pending = False
+        self._sender: object = None
 
     @property
     def time_s(self) -> float:
@@ -27,8 +30,9 @@ class Helm:
         x, y = self.vehicle.position_m()
         return (float(x), float(y))
 
-    def goto(self, goal_m: Point) -> None:
+    def goto(self, goal_m: Point, *, by: object = None) -> None:
         self._cancel_pending = False
+        self._sender = by
         if goal_m != self.goal_m:
             self.vehicle.goto(float(goal_m[0]), float(goal_m[1]))
             self.goal_m = goal_m
@@ -36,8 +40,9 @@ class Helm:
     def goal_reached(self) -> bool:
         return self.goal_m is not None and self.vehicle.goal_reached()
 
-    def cancel(self) -> None:
-        if self.goal_m is not None:
+    def cancel(self, *, by: object = None) -> None:
+        """Stop at the end of the tick; with ``by``, only if ``by`` sent the goal being followed."""
+        if self.goal_m is not None and (by is None or by is self._sender):
             self._cancel_pending = True
 
     def end_tick(self) -> None:

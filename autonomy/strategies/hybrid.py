@@ -28,7 +28,7 @@ from autonomy.config import SearchParams, StrategyParams
 from autonomy.strategies import composites, moves
 from autonomy.strategies.branches import declaration_branch, plume_search_branch, reactive_branch, recovery_branch
 from autonomy.strategies.leaves.decide import Decide, DeriveParameters, next_crossflow_sign, uncertainty_ratio
-from autonomy.strategies.leaves.perceive import OdourDetected
+from autonomy.strategies.leaves.perceive import EvaluatingOdourState, OdourDetected
 from autonomy.strategies.moves import Point
 from autonomy.strategies.records import Behaviour
 from autonomy.strategies.state import Move
@@ -130,8 +130,12 @@ def tree(search: SearchParams, params: StrategyParams, switch: py_trees.behaviou
             declaration_branch(search, params, namespace, approach=True), recovery_branch(search, params, namespace),
             switch]),
     ])
+    def evaluate() -> EvaluatingOdourState:
+        return EvaluatingOdourState(search, contact_hold_s=params.contact_hold_s, plume_lost_s=params.plume_lost_s,
+                                    namespace=namespace)
+
     return composites.Selector(name, memory=False, children=[
-        plume_search_branch(search, params, namespace),
+        plume_search_branch(search, params, namespace, evaluate=evaluate),
         reactive_branch(reactive_name, search, params, deliberative, on_onset=True, on_loss=True,
-                        namespace=namespace),
+                        namespace=namespace, evaluate=evaluate),
     ])

@@ -54,6 +54,21 @@ def test_helm_drops_a_cancel_followed_by_a_goal_in_the_same_tick():
     assert agent.commands == [("goto", 5.0, 0.0, 0.0), ("goto", 0.0, 5.0, 0.0)]
 
 
+def test_helm_cancels_only_the_goal_of_the_behaviour_that_sent_it():
+    agent = KinematicAgent()
+    helm = Helm(agent)
+    leaving, entering = object(), object()
+    helm.goto((5.0, 0.0), by=leaving)
+    helm.end_tick()
+    helm.goto((0.0, 5.0), by=entering)  # the branch a selector enters sends its goal, then the one it leaves
+    helm.cancel(by=leaving)             # is stopped and cancels: not the entering branch's goal
+    helm.end_tick()
+    assert agent.commands == [("goto", 5.0, 0.0, 0.0), ("goto", 0.0, 5.0, 0.0)]
+    helm.cancel(by=entering)  # its own goal
+    helm.end_tick()
+    assert agent.commands[-1] == ("hold", 0.0)
+
+
 def test_helm_holds_at_the_end_of_a_tick_with_a_cancel_and_skips_repeated_goals():
     agent = KinematicAgent()
     helm = Helm(agent)
@@ -196,6 +211,27 @@ def test_contact_is_held_for_contact_hold_s_after_the_newest_detection():
         EvaluatingOdourState(SEARCH, contact_hold_s=-1.0)
 
 
+def test_the_plume_is_lost_after_plume_lost_s_without_a_detection_and_found_again_by_the_next():
+    board = mission_board()
+    agent, sensor = KinematicAgent(), ScriptedSensor()
+    sense, evaluate = Sensing(PARAMS), EvaluatingOdourState(SEARCH, plume_lost_s=3.0)
+    evaluate.setup(**ready(sense, agent, sensor))
+    readings = {0.5: 2.0, 1.0: 0.0, 3.0: 0.0, 3.5: 0.0, 4.0: math.nan, 5.0: 0.0, 6.0: 1.5, 9.0: 0.0}
+    found = []
+    for t, c in readings.items():
+        sensor.push(t, c)
+        sense.tick_once()
+        evaluate.tick_once()
+        found.append(board.get("state/plume_found"))
+    # lost by the reading that finds the detection 3 s old, not by a NaN; found again by a detection
+    assert found == [True, True, True, False, False, False, True, False]
+    assert board.get("state/plume_losses") == 2
+    assert len(board.get("state/memory")) == 2  # a loss forgets nothing
+    for bad in (0.0, -1.0, math.nan):
+        with pytest.raises(ValueError, match="plume_lost_s"):
+            EvaluatingOdourState(SEARCH, plume_lost_s=bad)
+
+
 # --------------------------------------------------------------------------- triggers
 
 
@@ -264,6 +300,7 @@ def test_moving_follows_waypoints_and_switches_to_a_new_plan_at_once():
     board.set("plan", plan(1, ((-3.0, 0.0),)))
     node.tick_once()
     assert agent.goal == (-3.0, 0.0) and board.get("plan_waypoint") == 0
+    kw["helm"].end_tick()
     board.set("state/declared", (1.0, 1.0))
     node.tick_once()
     kw["helm"].end_tick()

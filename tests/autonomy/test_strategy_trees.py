@@ -5,6 +5,7 @@ mission's lifecycle (blackboard cleared per episode, failures named)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import py_trees
@@ -86,6 +87,32 @@ def test_hybrid_holds_contact_through_gaps_shorter_than_contact_hold_s():
     reading(mission, agent, sensor, 0.0, move_s=0.5)  # the newest detection is now contact_hold_s old
     lost = mission.record[-1]
     assert (lost.behaviour, lost.trigger) == (Behaviour.CROSSFLOW, Trigger.DETECTION)
+    mission.stop()
+
+
+def test_hybrid_searches_for_the_plume_again_once_it_is_lost_for_plume_lost_s():
+    params = replace(PARAMS, plume_lost_s=10.0)
+    agent, sensor = KinematicAgent(70.0, 0.0, speed_mps=0.1), ScriptedSensor()
+    belief = ParticleBelief(SEARCH, rng=np.random.default_rng(7), **GEOMETRY)
+    craft(belief, (100.0, 0.0), (6.0, 3.0))
+    mission = Mission("hybrid", agent, sensor, belief, SEARCH, params)
+    reading(mission, agent, sensor, 20.0)  # found at 0.5 s
+    for _ in range(19):  # readings under tau_d until the detection is 10 s old (at 10.5 s)
+        reading(mission, agent, sensor, 0.0)
+    assert Behaviour.PLUME_SEARCH not in [d.behaviour for d in mission.record]
+    assert mission.record[-1].behaviour is Behaviour.CROSSFLOW
+    reading(mission, agent, sensor, 0.0)
+    lost = mission.record[-1]
+    assert (lost.behaviour, lost.trigger) == (Behaviour.PLUME_SEARCH, Trigger.START)
+    assert agent.goal == lost.goal_m  # the zig-zag leg went out in the tick of the reading
+    assert lost.detail["along"] == 1  # upflow from where the agent is
+    assert mission._bb.get("state/plume_losses") == 1
+    assert len(mission._bb.get("state/memory")) == 1  # the memory of detections is kept
+    reading(mission, agent, sensor, 0.0)
+    assert mission.record[-1] is lost  # the zig-zag goes on while nothing is detected
+    reading(mission, agent, sensor, 5.0)  # found again: the Hybrid decides at once
+    again = mission.record[-1]
+    assert again.behaviour is Behaviour.SOURCE_DIRECTED and again.trigger in (Trigger.START, Trigger.DETECTION)
     mission.stop()
 
 

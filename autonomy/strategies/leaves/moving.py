@@ -25,7 +25,7 @@ class Moving(OslBehaviour):
 
     def update(self) -> Status:
         if self.bb.get("state/declared") is not None:
-            self.helm.cancel()
+            self.helm.cancel(by=self)
             self.feedback_message, self._shown = "source declared", None
             return Status.SUCCESS
         plan: Plan | None = self.bb.get("plan")
@@ -39,7 +39,7 @@ class Moving(OslBehaviour):
             index += 1
         self.bb.set("plan_waypoint", index)
         goal = plan.waypoints_m[index]
-        self.helm.goto(goal)
+        self.helm.goto(goal, by=self)
         if self._shown != (plan.decision, index):  # format the message once per goal
             self._shown = (plan.decision, index)
             self.feedback_message = f"{plan.behaviour} to ({goal[0]:.1f}, {goal[1]:.1f})"
@@ -47,4 +47,4 @@ class Moving(OslBehaviour):
 
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:
-            self.helm.cancel()
+            self.helm.cancel(by=self)

@@ -68,18 +68,27 @@ class EvaluatingOdourState(OslBehaviour):
 
     The hold is what keeps a 2 Hz reading stream from a patchy plume from flipping the Hybrid's
     behaviour on every sample at the plume's fringe: one reading under tau_d between two detections
-    is not a loss of contact."""
+    is not a loss of contact.
 
-    READS = ("state/sample", "state/contact", "state/last_detection_s")
+    With a finite ``plume_lost_s``, a valid reading that finds the newest detection at least that old
+    un-finds the plume (``state/plume_found`` False), so the tree's Initial Plume Search runs again from
+    where the agent is, the belief and the memory of detections kept; the next detection finds it
+    again. ``state/plume_losses`` counts those losses."""
+
+    READS = ("state/sample", "state/contact", "state/last_detection_s", "state/plume_found", "state/plume_losses")
     WRITES = ("state/evaluated_s", "state/concentration_gpm3", "state/detected", "state/last_detection_s",
-              "state/contact", "state/onsets", "state/plume_found", "state/memory")
+              "state/contact", "state/onsets", "state/plume_found", "state/memory", "state/plume_losses")
 
-    def __init__(self, search: SearchParams, *, contact_hold_s: float = 0.0, namespace: str = NAMESPACE) -> None:
+    def __init__(self, search: SearchParams, *, contact_hold_s: float = 0.0, plume_lost_s: float = math.inf,
+                 namespace: str = NAMESPACE) -> None:
         super().__init__("Evaluating Odour State", namespace=namespace)
         if not contact_hold_s >= 0:
             raise ValueError(f"contact_hold_s must be >= 0, got {contact_hold_s!r}")
+        if not plume_lost_s > 0:
+            raise ValueError(f"plume_lost_s must be > 0 (inf: never lost), got {plume_lost_s!r}")
         self.tau_d = search.tau_d_gpm3
         self.hold_s = contact_hold_s
+        self.lost_s = plume_lost_s
 
     def update(self) -> Status:
         sample: Sample | None = self.bb.get("state/sample")
@@ -94,6 +103,9 @@ class EvaluatingOdourState(OslBehaviour):
             self.bb.get("state/memory").append(Contact(sample.time_s, self.helm.position_m(), c))
             self.bb.set("state/plume_found", True)
             self.bb.set("state/last_detection_s", sample.time_s)
+        elif self.bb.get("state/plume_found") and sample.time_s - self.bb.get("state/last_detection_s") >= self.lost_s:
+            self.bb.set("state/plume_found", False)
+            self.bb.set("state/plume_losses", self.bb.get("state/plume_losses") + 1)
         contact = self.in_contact(sample, detected)
         if contact and not self.bb.get("state/contact"):
             self.bb.set("state/onsets", self.bb.get("state/onsets") + 1)

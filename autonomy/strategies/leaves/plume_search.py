@@ -42,7 +42,7 @@ class ZigZagUpflow(OslBehaviour):
         goal, heading, self.along = zigzag_leg(here, self.along, self.search, self.params)
         now = self.helm.time_s
         self.deadline_s = now + time_budget_s(here, (goal,), self.search, self.params)
-        self.helm.goto(goal)
+        self.helm.goto(goal, by=self)
         length = moves.distance_m(here, goal)
         self.record.add(time_s=now, position_m=here, behaviour=Behaviour.PLUME_SEARCH, trigger=trigger,
                         waypoints_m=(goal,), concentration_gpm3=self.bb.get("state/concentration_gpm3"),
@@ -58,7 +58,7 @@ class ZigZagUpflow(OslBehaviour):
 
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:
-            self.helm.cancel()
+            self.helm.cancel(by=self)
 
 
 def zigzag_leg(here: Point, along: int, search: SearchParams, params: StrategyParams) -> tuple[Point, float, int]:
