@@ -13,6 +13,10 @@ Recovery and Source Declaration.
         │   └── → Deliberative          belief-derived parameters, then the behaviour
         └── Moving
 
+Plume Not Found? holds again once ``plume_lost_s`` has passed without a detection (ours, not the paper's:
+the way out of a crossflow search that never re-acquires the plume), and the zig-zag runs from where the
+agent is, the belief and the memory kept.
+
 A change of contact makes Trigger Conditions fire on the reading that shows it (a detection after
 no contact, or the reading that finds the newest detection ``contact_hold_s`` old); the deliberative
 branch decides in the same tick and Moving sends the new goal at once.
@@ -130,7 +134,8 @@ def tree(search: SearchParams, params: StrategyParams, switch: py_trees.behaviou
             declaration_branch(search, params, namespace, approach=True), recovery_branch(search, params, namespace),
             switch]),
     ])
-    def evaluate() -> EvaluatingOdourState:
+
+    def evaluate() -> EvaluatingOdourState:  # both branches lose the plume after plume_lost_s
         return EvaluatingOdourState(search, contact_hold_s=params.contact_hold_s, plume_lost_s=params.plume_lost_s,
                                     namespace=namespace)
 

@@ -121,7 +121,7 @@ class EvaluatingOdourState(OslBehaviour):
 
 
 class PlumeNotFound(Condition):
-    """No reading has reached tau_d yet."""
+    """No reading has reached tau_d yet, or the plume was lost since (EvaluatingOdourState's ``plume_lost_s``)."""
 
     READS = ("state/plume_found",)
 
