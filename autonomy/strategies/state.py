@@ -83,7 +83,6 @@ KEYS: dict[str, tuple[str, Callable[[], Any]]] = {
     "state/contact": ("in contact with the plume: a detection within the last contact_hold_s", lambda: False),
     "state/onsets": ("number of contact onsets (no contact -> detection)", lambda: 0),
     "state/plume_found": ("a reading has reached tau_d (and the plume was not lost since)", lambda: False),
-    "state/plume_losses": ("times the plume was lost (no detection for plume_lost_s)", lambda: 0),
     "state/memory": ("every detection, as Contact, for Memory Recovery", list),
     "state/revisited": ("memory indices already revisited by Memory Recovery", set),
     "state/due": ("the decision due this tick (Due) or None", lambda: None),

@@ -224,8 +224,7 @@ def test_the_plume_is_lost_after_plume_lost_s_without_a_detection_and_found_agai
         evaluate.tick_once()
         found.append(board.get("state/plume_found"))
     # lost by the reading that finds the detection 3 s old, not by a NaN; found again by a detection
-    assert found == [True, True, True, False, False, False, True, False]
-    assert board.get("state/plume_losses") == 2
+    assert found == [True, True, True, False, False, False, True, False]  # lost twice
     assert len(board.get("state/memory")) == 2  # a loss forgets nothing
     for bad in (0.0, -1.0, math.nan):
         with pytest.raises(ValueError, match="plume_lost_s"):

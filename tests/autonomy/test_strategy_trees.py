@@ -106,8 +106,8 @@ def test_hybrid_searches_for_the_plume_again_once_it_is_lost_for_plume_lost_s():
     assert (lost.behaviour, lost.trigger) == (Behaviour.PLUME_SEARCH, Trigger.START)
     assert agent.goal == lost.goal_m  # the zig-zag leg went out in the tick of the reading
     assert lost.detail["along"] == 1  # upflow from where the agent is
-    assert mission._bb.get("state/plume_losses") == 1
-    assert len(mission._bb.get("state/memory")) == 1  # the memory of detections is kept
+    assert py_trees.blackboard.Blackboard.get("/osl/state/plume_found") is False
+    assert len(py_trees.blackboard.Blackboard.get("/osl/state/memory")) == 1  # the memory of detections is kept
     reading(mission, agent, sensor, 0.0)
     assert mission.record[-1] is lost  # the zig-zag goes on while nothing is detected
     reading(mission, agent, sensor, 5.0)  # found again: the Hybrid decides at once

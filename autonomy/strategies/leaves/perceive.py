@@ -73,11 +73,11 @@ class EvaluatingOdourState(OslBehaviour):
     With a finite ``plume_lost_s``, a valid reading that finds the newest detection at least that old
     un-finds the plume (``state/plume_found`` False), so the tree's Initial Plume Search runs again from
     where the agent is, the belief and the memory of detections kept; the next detection finds it
-    again. ``state/plume_losses`` counts those losses."""
+    again (the decision record shows each loss as a plume-search decision after the first)."""
 
-    READS = ("state/sample", "state/contact", "state/last_detection_s", "state/plume_found", "state/plume_losses")
+    READS = ("state/sample", "state/contact", "state/last_detection_s", "state/plume_found")
     WRITES = ("state/evaluated_s", "state/concentration_gpm3", "state/detected", "state/last_detection_s",
-              "state/contact", "state/onsets", "state/plume_found", "state/memory", "state/plume_losses")
+              "state/contact", "state/onsets", "state/plume_found", "state/memory")
 
     def __init__(self, search: SearchParams, *, contact_hold_s: float = 0.0, plume_lost_s: float = math.inf,
                  namespace: str = NAMESPACE) -> None:
@@ -105,7 +105,6 @@ class EvaluatingOdourState(OslBehaviour):
             self.bb.set("state/last_detection_s", sample.time_s)
         elif self.bb.get("state/plume_found") and sample.time_s - self.bb.get("state/last_detection_s") >= self.lost_s:
             self.bb.set("state/plume_found", False)
-            self.bb.set("state/plume_losses", self.bb.get("state/plume_losses") + 1)
         contact = self.in_contact(sample, detected)
         if contact and not self.bb.get("state/contact"):
             self.bb.set("state/onsets", self.bb.get("state/onsets") + 1)
