@@ -49,7 +49,11 @@ def _fly(tmp_path, fault: str, **options):
 
 
 def _searched_s(run) -> float:
-    return float(run.measures["movement_time_s"])
+    """The search's span on the autopilot's clock, from the drain at its start to the drain at its end:
+    what samples.csv covers. The movement time can be seconds shorter on a lossy link: it is the last
+    tick's time, and that tick's command may have been retried for seconds before the search ended."""
+    m = run.measures
+    return float(m["search_end_autopilot_s"] - m["search_start_autopilot_s"])
 
 
 def _readings_match_the_search(run, silent_s: float = 0.0) -> None:
