@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 LIKELIHOODS: tuple[str, ...] = ("gaussian", "censored", "intermittent", "detection")
 """The belief's measurement models (``autonomy.belief.particle_filter``); "gaussian" is the paper's."""
+RESAMPLE_MOVES: tuple[str, ...] = ("kernel", "metropolis")
+"""How resampled copies are moved (``autonomy.belief.particle_filter``); "kernel" is the default."""
 
 
 def spec(doc: str, unit: str = "", **bounds: float) -> dict:
@@ -71,6 +73,13 @@ class SearchParams:
                                    "(regularised particle filter with Liu-West shrinkage; 0: none). 0.5: half "
                                    "the optimal bandwidth, advised for multimodal densities", "", min=0, max=5)
     )
+    resample_move: str = field(
+        default="kernel", metadata=spec("how resampled copies move: kernel (the regularisation above) or "
+                                        "metropolis (resample-move: a Gaussian random-walk step of the same "
+                                        "kernel's width, accepted by Metropolis-Hastings on the likelihood of "
+                                        "every reading so far, so no move forgets a reading; slower, and measured "
+                                        "worse on the scenarios: docs/calibration.md, session 15)")
+    )
 
     def __post_init__(self) -> None:
         for name in ("prior_x_m", "prior_y_m", "prior_q_gps", "prior_dy_m2ps", "prior_dz_m2ps"):
@@ -81,6 +90,8 @@ class SearchParams:
             raise ValueError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got {self.likelihood!r}")
         if self.likelihood == "intermittent" and not self.miss_probability < 1:
             raise ValueError("the intermittent likelihood needs miss_probability < 1")
+        if self.resample_move not in RESAMPLE_MOVES:
+            raise ValueError(f"resample_move must be one of {', '.join(RESAMPLE_MOVES)}, got {self.resample_move!r}")
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,13 @@ ones are remembered as a bound: a reading of ``STRONG_SIGMAS`` sigma_m or more r
 downflow of it (the model's plume is 0 upflow of its source), and a kernel move across the most upflow
 such bound is undone (:func:`keep_upflow`).
 
+``search.resample_move = "metropolis"`` moves the copies differently (resample-move, Gilks and Berzuini
+2001): a Gaussian random-walk step with the same kernel's covariance, accepted by Metropolis-Hastings on
+the likelihood of every reading so far (kept for it), so that no move forgets a reading and every
+particle's log-likelihood is that of all the readings at its own parameters. It converges where the
+kernel's forgetting keeps the cloud open, and on the scenarios that is measured worse: the misspecified
+model's exact posterior is confidently wrong by 5-24 m on mondego (``docs/calibration.md``, session 15).
+
 All randomness comes from the numpy ``Generator`` given at construction (numba draws from it
 inside the kernels with numpy's own stream), so a run is reproducible bit for bit. Readings that
 are NaN, infinite or negative are rejected and counted, not applied.
@@ -204,6 +211,30 @@ def _gains(c: np.ndarray, count: int, z: float, mode: int, par: np.ndarray) -> N
 
 
 @njit(cache=True, error_model="numpy")
+def reading_mode(z: float, par: np.ndarray) -> int:
+    """The likelihood a reading ``z`` is weighed by (:func:`_gains`' ``mode``): the belief's, except that the
+    censored likelihood's detections (``z >= tau_d``) are Gaussian."""
+    mode = int(par[P_MODE])
+    return 0 if mode == 1 and z >= par[P_TAU] else mode
+
+
+@njit(cache=True, error_model="numpy")
+def gain_bound(z: float, mode: int, par: np.ndarray) -> tuple[float, float]:
+    """``(lin, quad)`` with ``|gain| <= ub * (lin + quad * ub)`` for every modelled concentration ``C <= ub``
+    of a reading ``z`` under ``mode``: what lets :func:`plume_prepare` skip the particles that cannot see it."""
+    sigma = par[P_SIGMA]
+    pm = par[P_PMISS]
+    if mode == 1:
+        return (1.0 - pm) * _INV_SQRT_2PI / (sigma * pm), 0.0
+    if mode == 2:  # |gain| <= |x| with the filament concentration C / (1 - P_m)
+        return z / ((1.0 - pm) * sigma * sigma), 1.0 / (2.0 * (1.0 - pm) * (1.0 - pm) * sigma * sigma)
+    if mode == 3:  # |gain| <= C / c_0, and log(1 + a (1 - e^-x)) <= a x for a detection
+        eps = par[P_EPS]
+        return ((1.0 - eps) / eps if z >= par[P_TAU] else 1.0) / par[P_C0], 0.0
+    return z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
+
+
+@njit(cache=True, error_model="numpy")
 def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: float, sin_d: float, k: np.ndarray,
                       img_d2: np.ndarray, coef: np.ndarray, geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray,
                       thick_i: np.ndarray, k32: np.ndarray, scratch32: np.ndarray, logw: np.ndarray, w: np.ndarray,
@@ -211,22 +242,9 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
     """Apply one reading ``z`` taken at ``(x, y)`` and refresh the weight sums; returns how many particles
     could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s."""
     n = logw.shape[0]
-    sigma = par[P_SIGMA]
-    mode = int(par[P_MODE])
-    if mode == 1 and z >= par[P_TAU]:
-        mode = 0  # the censored likelihood's detections are Gaussian
+    mode = reading_mode(z, par)
     censored = mode == 1
-    # |gain| <= ub * (lin + quad * ub) for every C <= ub
-    pm = par[P_PMISS]
-    if censored:
-        lin, quad = (1.0 - pm) * _INV_SQRT_2PI / (sigma * pm), 0.0
-    elif mode == 2:  # |gain| <= |x| with the filament concentration C / (1 - P_m)
-        lin, quad = z / ((1.0 - pm) * sigma * sigma), 1.0 / (2.0 * (1.0 - pm) * (1.0 - pm) * sigma * sigma)
-    elif mode == 3:  # |gain| <= C / c_0, and log(1 + a (1 - e^-x)) <= a x for a detection
-        eps = par[P_EPS]
-        lin, quad = ((1.0 - eps) / eps if z >= par[P_TAU] else 1.0) / par[P_C0], 0.0
-    else:
-        lin, quad = z / (sigma * sigma), 1.0 / (2.0 * sigma * sigma)
+    lin, quad = gain_bound(z, mode, par)
     n_keep = plume_prepare(x, y, cos_d, sin_d, k, geo, lin, quad, DELTA_SKIP)
     shift = state[S_SHIFT]
     if not censored and n_keep > DENSE_FRACTION * n:
@@ -479,6 +497,86 @@ def keep_upflow(theta: np.ndarray, parent: np.ndarray, old_xy: np.ndarray, cos_d
             theta[1, m] = old_xy[1, parent[m]]
 
 
+@njit(cache=True, error_model="numpy")
+def resample_copies(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, u: float, parent: np.ndarray,
+                    theta_new: np.ndarray, llh_new: np.ndarray) -> None:
+    """Systematic resampling of ``theta`` (d, N) and ``llh`` in place by the weights ``w`` (``u`` in [0, 1)),
+    the copies unmoved; ``parent``, ``theta_new`` and ``llh_new`` are scratch."""
+    systematic_parents(w, u, parent)
+    n = w.shape[0]
+    for m in range(n):
+        llh_new[m] = llh[parent[m]]
+    llh[:] = llh_new
+    for d in range(theta.shape[0]):
+        for m in range(n):
+            theta_new[d, m] = theta[d, parent[m]]
+    theta[:] = theta_new
+
+
+@njit(cache=True, error_model="numpy")
+def propose(theta: np.ndarray, rng: np.random.Generator, factor: np.ndarray, bounds: np.ndarray,
+            proposal: np.ndarray, inside: np.ndarray) -> None:
+    """A Gaussian random-walk step for every particle: ``proposal = theta + factor @ e``, ``e`` d standard
+    normals drawn particle by particle. ``inside[m]`` says whether proposal m lies in ``bounds`` ((2, d):
+    low, high), where the prior is; one outside is replaced by its particle (the move will be rejected)."""
+    n_dim, n = theta.shape
+    e = np.empty(n_dim)
+    for m in range(n):
+        for d in range(n_dim):
+            e[d] = rng.standard_normal()
+        ok = True
+        for d in range(n_dim):
+            s = 0.0
+            for j in range(n_dim):
+                s += factor[d, j] * e[j]
+            v = theta[d, m] + s
+            proposal[d, m] = v
+            ok = ok and bounds[0, d] <= v <= bounds[1, d]
+        inside[m] = ok
+        if not ok:
+            for d in range(n_dim):
+                proposal[d, m] = theta[d, m]
+
+
+@njit(cache=True, error_model="numpy")
+def history_log_likelihoods(history: np.ndarray, count: int, par: np.ndarray, cos_d: float, sin_d: float,
+                            k: np.ndarray, img_d2: np.ndarray, coef: np.ndarray, geo: np.ndarray, pack: np.ndarray,
+                            thin_i: np.ndarray, thick_i: np.ndarray, out: np.ndarray) -> None:
+    """``out[i]``: the log-likelihood of the readings ``history[:, :count]`` (rows x, y, z) for the particle
+    whose model constants are column i of ``k`` (a :class:`PlumeKernel`'s arrays), relative to a particle
+    predicting no tracer: what :func:`likelihood_update` adds up reading by reading, all at once (float64,
+    the particles that cannot see a reading skipped)."""
+    out[:] = 0.0
+    for j in range(count):
+        x, y, z = history[0, j], history[1, j], history[2, j]
+        mode = reading_mode(z, par)
+        lin, quad = gain_bound(z, mode, par)
+        plume_prepare(x, y, cos_d, sin_d, k, geo, lin, quad, DELTA_SKIP)
+        n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
+        plume_evaluate(n_thin, n_thick, thin_i, thick_i, k, geo, img_d2, coef, pack)
+        for ids, c, count_sel in ((thin_i, pack[K_THIN_C], n_thin), (thick_i, pack[K_THICK_C], n_thick)):
+            _gains(c, count_sel, z, mode, par)
+            for t in range(count_sel):
+                out[ids[t]] += c[t]
+
+
+@njit(cache=True, error_model="numpy")
+def metropolis_accept(theta: np.ndarray, llh: np.ndarray, proposal: np.ndarray, llh_proposal: np.ndarray,
+                      inside: np.ndarray, rng: np.random.Generator) -> int:
+    """Accept each proposal m inside the prior with probability ``min(1, exp(llh_proposal[m] - llh[m]))``
+    (one uniform per particle, drawn in order): ``theta`` and ``llh`` take it in place. The prior is uniform
+    and the step symmetric, so this is Metropolis-Hastings on the posterior. Returns how many moved."""
+    moved = 0
+    for m in range(llh.shape[0]):
+        u = rng.random()
+        if inside[m] and math.log(u) < llh_proposal[m] - llh[m]:
+            for d in range(theta.shape[0]):
+                theta[d, m] = proposal[d, m]
+            llh[m] = llh_proposal[m]
+            moved += 1
+    return moved
+
+
 class ParticleBelief:
     """The belief ``b_t`` over theta: ``search.n_particles`` weighted particles.
 
@@ -553,6 +651,13 @@ class ParticleBelief:
         """Along-flow coordinate (``x cos u_d + y sin u_d``) of the most upflow strong reading so far: the
         model's plume is 0 upflow of its source, so every source downflow of it is ruled out
         (:data:`STRONG_SIGMAS`); the regularisation kernel's copies are kept upflow of it."""
+        self.resample_move = search.resample_move
+        self._history = np.empty((3, 256))  # x, y, z of every accepted reading, for the Metropolis move
+        self._n_history = 0
+        self._inside = np.empty(n, dtype=np.bool_)
+        self.n_moves_proposed = 0
+        self.n_moves_accepted = 0
+        """Metropolis moves proposed and accepted (``resample_move = "metropolis"``)."""
         self.n_updates = 0
         self.n_rejected = 0
         self.n_resamples = 0
@@ -642,7 +747,8 @@ class ParticleBelief:
 
     def set_particles(self, particles: np.ndarray, weights: np.ndarray | None = None) -> None:
         """Replace the cloud by ``particles`` ((N, 5), N = ``n_particles``) with ``weights`` (any positive
-        scale; uniform if None); the log-likelihoods restart at 0. For tests and warm starts."""
+        scale; uniform if None); the log-likelihoods restart at 0, and the readings the Metropolis move
+        weighs are forgotten. For tests and warm starts."""
         th = as_theta(particles)
         n = self.n_particles
         if th.shape[0] != n:
@@ -655,6 +761,7 @@ class ParticleBelief:
         with np.errstate(divide="ignore"):
             self._logw[:] = np.log(w / w.max())
         self._llh[:] = 0.0
+        self._n_history = 0
         rebase(self._logw, self._w, self._state)
 
     # ------------------------------------------------------------------ update
@@ -671,6 +778,8 @@ class ParticleBelief:
             raise ValueError(f"update: agent position must be finite, got ({x_m!r}, {y_m!r})")
         self.n_seen_last = likelihood_update(x, y, z, *self._update_args)
         self.n_updates += 1
+        if self.resample_move == "metropolis":
+            self._remember(x, y, z)
         if z >= STRONG_SIGMAS * self.search.sigma_m_gpm3:
             p = self._plume
             self.upstream_bound_m = min(self.upstream_bound_m, x * p.cos_d + y * p.sin_d)
@@ -679,12 +788,50 @@ class ParticleBelief:
             self.force_resample()
         return True
 
+    def _remember(self, x: float, y: float, z: float) -> None:
+        if self._n_history == self._history.shape[1]:
+            grown = np.empty((3, 2 * self._history.shape[1]))
+            grown[:, :self._n_history] = self._history
+            self._history = grown
+        self._history[:, self._n_history] = (x, y, z)
+        self._n_history += 1
+
     def force_resample(self) -> None:
         """Resample the cloud now (:meth:`update` does when the ESS falls below the threshold); the
         mission's warm-up uses it to load the resampling kernels before the search."""
         self.kernel_beta = kernel_weights(self._logw, self._ess_min, self._kernel_w)
         weighted_moments(self._theta, self._kernel_w, self._mean, self._cov)
         factor = kernel_factor(self._cov, self._bandwidth)
+        if self.resample_move == "metropolis":
+            self._resample_move(factor)
+        else:
+            self._resample_kernel(factor)
+        self._plume.set_particles(self._theta)
+        self._logw[:] = 0.0
+        self._w[:] = 1.0
+        self._state[:] = (0.0, float(self.n_particles), float(self.n_particles))
+        self.n_resamples += 1
+
+    def _resample_move(self, factor: np.ndarray) -> None:
+        """Resample-move (Gilks and Berzuini 2001): systematic copies, then one random-walk step per copy
+        with the kernel's covariance (``factor``), accepted by Metropolis-Hastings on the likelihood of every
+        reading so far. The posterior is invariant under the step, so no shrinkage is needed, and each
+        particle's log-likelihood stays that of all the readings at its own parameters (the tests check it).
+        Draws one uniform, then d N normals, then N uniforms. Cost: every reading so far, for every
+        particle, at every resampling."""
+        rng, p = self._rng, self._plume
+        resample_copies(self._theta, self._llh, self._w, rng.random(), self._parent, self._theta_new, self._llh_new)
+        propose(self._theta, rng, factor, self._bounds, self._theta_new, self._inside)
+        kernel = self._kernel(self.n_particles)
+        kernel.set_particles(self._theta_new)
+        history_log_likelihoods(self._history, self._n_history, self._par, p.cos_d, p.sin_d, kernel.k, kernel.img_d2,
+                                kernel.coef, kernel.geo, kernel.pack, kernel.thin_i, kernel.thick_i, self._llh_new)
+        self.n_moves_accepted += metropolis_accept(self._theta, self._llh, self._theta_new, self._llh_new,
+                                                   self._inside, rng)
+        self.n_moves_proposed += self.n_particles
+
+    def _resample_kernel(self, factor: np.ndarray) -> None:
+        """Systematic copies, each moved by the regularisation kernel (Liu-West), the strong readings' bound kept."""
         bounded = math.isfinite(self.upstream_bound_m)
         if bounded:
             self._old_xy[:] = self._theta[:2]
@@ -693,8 +840,3 @@ class ParticleBelief:
         if bounded:
             p = self._plume
             keep_upflow(self._theta, self._parent, self._old_xy, p.cos_d, p.sin_d, self.upstream_bound_m)
-        self._plume.set_particles(self._theta)
-        self._logw[:] = 0.0
-        self._w[:] = 1.0
-        self._state[:] = (0.0, float(self.n_particles), float(self.n_particles))
-        self.n_resamples += 1

@@ -43,8 +43,18 @@ def plume_readings(path: np.ndarray, truth: np.ndarray, noise_gpm3: float, seed:
 
 def reference_log_likelihood(b: ParticleBelief, x: float, y: float, z: float) -> np.ndarray:
     """log p(z | theta) of every particle, up to a constant, in plain numpy."""
+    return log_likelihood_of(b, concentration_reference(x, y, b.particles, **FLOW, **GEO), z)
+
+
+def reference_gain(b: ParticleBelief, theta: np.ndarray, x: float, y: float, z: float) -> np.ndarray:
+    """log p(z | C(theta)) - log p(z | C = 0) for every row of ``theta``: what the filter's log-likelihoods add up."""
+    c = concentration_reference(x, y, theta, **FLOW, **GEO)
+    return log_likelihood_of(b, c, z) - log_likelihood_of(b, np.zeros(1), z)
+
+
+def log_likelihood_of(b: ParticleBelief, c: np.ndarray, z: float) -> np.ndarray:
+    """log p(z | C) under the belief's likelihood, for every modelled concentration in ``c``."""
     s = b.search
-    c = concentration_reference(x, y, b.particles, **FLOW, **GEO)
     if b.likelihood == "censored" and z < s.tau_d_gpm3:
         cdf = 0.5 * np.array([math.erfc((ci - s.tau_d_gpm3) / (s.sigma_m_gpm3 * math.sqrt(2))) for ci in c])
         return np.log(s.miss_probability + (1 - s.miss_probability) * cdf)
@@ -265,18 +275,20 @@ def test_rejected_readings_change_nothing():
     assert np.array_equal(b.particles, before[0]) and np.array_equal(b.weights, before[1])
 
 
-def test_a_run_is_reproducible_bit_for_bit():
+@pytest.mark.parametrize("move", ["kernel", "metropolis"])
+def test_a_run_is_reproducible_bit_for_bit(move):
     truth = np.array([140.0, 2.0, 100.0, 0.05, 0.02])
     path = zigzag()[::3]
     readings = plume_readings(path, truth, 0.1, seed=1)
     runs = []
     for _ in range(2):
-        b = ParticleBelief(SEARCH, rng=np.random.default_rng(99), **GEO)
+        b = ParticleBelief(replace(SEARCH, resample_move=move), rng=np.random.default_rng(99), **GEO)
         for (x, y), z in zip(path, readings, strict=True):
             b.update(x, y, z)
-        runs.append((b.particles.copy(), b.weights.copy(), b.log_likelihoods.copy(), b.n_resamples))
-    assert runs[0][3] > 0
-    for a, c in zip(runs[0][:3], runs[1][:3], strict=True):
+        runs.append((b.particles.copy(), b.weights.copy(), b.log_likelihoods.copy(), b.n_resamples,
+                     b.n_moves_accepted))
+    assert runs[0][3] > 0 and (runs[0][4] > 0) == (move == "metropolis")
+    for a, c in zip(runs[0], runs[1], strict=True):
         assert np.array_equal(a, c)
 
 
@@ -491,3 +503,65 @@ def test_kernel_weights_match_the_bisection_on_the_clouds_a_search_resamples(mon
             z = max(float(concentration(x, y, truth, **FLOW, **GEO)[0]) + noise.normal(0.0, 0.2), 0.0)
             b.update(x, y, z)
     assert len(seen) > 20 and min(seen) < 1.0
+
+
+# --------------------------------------------------------------------------- resample-move (Metropolis)
+
+@pytest.mark.parametrize("likelihood", ["gaussian", "censored", "intermittent", "detection"])
+def test_metropolis_moves_keep_every_log_likelihood_that_of_all_the_readings(likelihood):
+    """After each resample-move every particle's log-likelihood is the sum of its gains over every reading so
+    far at its own (moved) parameters; the kernel's copies keep their parent's, which is what it forgets."""
+    truth = np.array([120.0, 1.0, 200.0, 0.05, 0.03])
+    path = zigzag(60.0, 118.0)[::4]
+    readings = plume_readings(path, truth, 0.1, seed=5)
+    final = {}
+    for move in ("metropolis", "kernel"):
+        b = ParticleBelief(replace(SEARCH, n_particles=1000, resample_move=move), rng=np.random.default_rng(3),
+                           likelihood=likelihood, **GEO)
+        seen = []
+        for (x, y), z in zip(path, readings, strict=True):
+            b.update(x, y, z)
+            seen.append((x, y, z))
+        ref = sum(reference_gain(b, b.particles, x, y, z) for x, y, z in seen)
+        final[move] = (b, np.abs(b.log_likelihoods - ref), np.abs(ref).max())
+    b, err, scale = final["metropolis"]
+    assert b.n_resamples > 3 and 0.05 < b.n_moves_accepted / b.n_moves_proposed < 0.99
+    # the dense updates' float32 model errs by a few 1e-7 of C per reading (see the reference test above)
+    assert err.max() <= FLOAT32_WEIGHTS_RTOL * max(1.0, scale)
+    kernel, err_k, scale_k = final["kernel"]
+    assert kernel.n_resamples > 3 and kernel.n_moves_proposed == 0
+    assert err_k.max() > 100 * FLOAT32_WEIGHTS_RTOL * max(1.0, scale_k)
+
+
+def test_metropolis_cloud_is_the_posterior_importance_sampling_gives():
+    """A crossflow transect 40 m downflow of the source, then 200 more resample-move sweeps (a random walk
+    mixes slowly along the posterior's x_s-Q-D ridge: after 40 the means still err by up to 0.4 sd): the
+    cloud's mean and spread are those of the exact posterior (importance sampling from the uniform prior,
+    2 million draws, the model the tested kernel evaluates). The kernel's cloud, which forgets, is 1.7 times
+    too wide across the flow."""
+    noise = 2.0
+    search = replace(SEARCH, n_particles=2000, sigma_m_gpm3=noise)
+    truth = np.array([140.0, 2.0, 60.0, 0.05, 0.02])
+    path = np.column_stack([np.full(25, 100.0), np.linspace(-12.0, 12.0, 25)])
+    readings = plume_readings(path, truth, noise, seed=5)
+    oracle = ParticleBelief(search, rng=np.random.default_rng(0), **GEO)
+    prior = np.random.default_rng(1).uniform(oracle._bounds[0], oracle._bounds[1], (2_000_000, 5))
+    log_w = sum(-((z - oracle.predict(x, y, prior)) ** 2 - z * z) for (x, y), z in zip(path, readings, strict=True))
+    w = np.exp((log_w - log_w.max()) / (2 * noise**2))
+    w /= w.sum()
+    assert 1 / (w**2).sum() > 1000  # the oracle's effective sample size
+    mean = w @ prior
+    sd = np.sqrt(w @ (prior - mean) ** 2)
+    spreads = {}
+    for move in ("metropolis", "kernel"):
+        b = ParticleBelief(replace(search, resample_move=move), rng=np.random.default_rng(2), **GEO)
+        for (x, y), z in zip(path, readings, strict=True):
+            b.update(x, y, z)
+        for _ in range(200):
+            b.force_resample()
+        spreads[move] = b.particles.std(axis=0) / sd
+        if move == "metropolis":
+            assert np.all(np.abs(b.particles.mean(axis=0) - mean) < 0.25 * sd)
+    assert np.all((0.85 < spreads["metropolis"]) & (spreads["metropolis"] < 1.2))
+    assert spreads["kernel"][1] > 1.5  # y_s
+

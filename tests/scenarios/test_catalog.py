@@ -143,6 +143,15 @@ def test_unknown_likelihood_is_refused(tmp_path):
     assert "likelihood must be one of gaussian, censored, intermittent, detection, got 'poisson'" in msg
 
 
+def test_resample_move_is_read_from_the_search_table_and_checked(tmp_path):
+    text = re.sub(r"(\[search\][^\n]*\n)", r'\1resample_move = "metropolis"\n', S1_TEXT, count=1)
+    (tmp_path / "s1.toml").write_text(text)
+    assert catalog.load_scenario_file(tmp_path / "s1.toml").search.resample_move == "metropolis"
+    assert catalog.load_scenario("s1").search.resample_move == "kernel"
+    msg = _bad(tmp_path, text.replace('"metropolis"', '"gibbs"'))
+    assert "resample_move must be one of kernel, metropolis, got 'gibbs'" in msg
+
+
 def test_the_paper_scenarios_keep_the_gaussian_likelihood():
     for name in ("s1", "s2", "s3"):
         assert catalog.load_scenario(name).search.likelihood == "gaussian"
