@@ -51,7 +51,7 @@ such bound is undone (:func:`keep_upflow`).
 the likelihood of every reading so far (kept for it), so that no move forgets a reading and every
 particle's log-likelihood is that of all the readings at its own parameters. It converges where the
 kernel's forgetting keeps the cloud open, and on the scenarios that is measured worse: the misspecified
-model's exact posterior is confidently wrong by 5-24 m on mondego (``docs/calibration.md``, session 15).
+model's exact posterior is confidently wrong by 5-22 m on mondego (``docs/calibration.md``, session 15).
 
 All randomness comes from the numpy ``Generator`` given at construction (numba draws from it
 inside the kernels with numpy's own stream), so a run is reproducible bit for bit. Readings that
