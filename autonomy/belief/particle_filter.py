@@ -447,6 +447,16 @@ def kernel_factor(cov: np.ndarray, bandwidth: float) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy")
+def _pick_parents(w: np.ndarray, u: float, parent: np.ndarray, llh: np.ndarray, llh_new: np.ndarray) -> None:
+    """Systematic parents of the weights ``w`` (``u`` in [0, 1)) into ``parent``; ``llh`` takes its parents'
+    values in place (``llh_new`` scratch)."""
+    systematic_parents(w, u, parent)
+    for m in range(w.shape[0]):
+        llh_new[m] = llh[parent[m]]
+    llh[:] = llh_new
+
+
+@njit(cache=True, error_model="numpy")
 def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.Generator, shrink: float,
              mean: np.ndarray, factor: np.ndarray, bounds: np.ndarray, parent: np.ndarray, theta_new: np.ndarray,
              llh_new: np.ndarray) -> None:
@@ -456,10 +466,7 @@ def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.G
     one uniform, then d N normals into ``theta_new`` (scratch, as are ``parent`` and ``llh_new``)."""
     n = w.shape[0]
     n_dim = theta.shape[0]
-    systematic_parents(w, rng.random(), parent)
-    for m in range(n):
-        llh_new[m] = llh[parent[m]]
-    llh[:] = llh_new
+    _pick_parents(w, rng.random(), parent, llh, llh_new)
     normals = theta_new.ravel()
     for j in range(n * n_dim):
         normals[j] = rng.standard_normal()
@@ -502,11 +509,8 @@ def resample_copies(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, u: float,
                     theta_new: np.ndarray, llh_new: np.ndarray) -> None:
     """Systematic resampling of ``theta`` (d, N) and ``llh`` in place by the weights ``w`` (``u`` in [0, 1)),
     the copies unmoved; ``parent``, ``theta_new`` and ``llh_new`` are scratch."""
-    systematic_parents(w, u, parent)
+    _pick_parents(w, u, parent, llh, llh_new)
     n = w.shape[0]
-    for m in range(n):
-        llh_new[m] = llh[parent[m]]
-    llh[:] = llh_new
     for d in range(theta.shape[0]):
         for m in range(n):
             theta_new[d, m] = theta[d, parent[m]]
@@ -651,7 +655,7 @@ class ParticleBelief:
         """Along-flow coordinate (``x cos u_d + y sin u_d``) of the most upflow strong reading so far: the
         model's plume is 0 upflow of its source, so every source downflow of it is ruled out
         (:data:`STRONG_SIGMAS`); the regularisation kernel's copies are kept upflow of it."""
-        self.resample_move = search.resample_move
+        self._metropolis = search.resample_move == "metropolis"
         self._history = np.empty((3, 256))  # x, y, z of every accepted reading, for the Metropolis move
         self._n_history = 0
         self._inside = np.empty(n, dtype=np.bool_)
@@ -778,7 +782,7 @@ class ParticleBelief:
             raise ValueError(f"update: agent position must be finite, got ({x_m!r}, {y_m!r})")
         self.n_seen_last = likelihood_update(x, y, z, *self._update_args)
         self.n_updates += 1
-        if self.resample_move == "metropolis":
+        if self._metropolis:
             self._remember(x, y, z)
         if z >= STRONG_SIGMAS * self.search.sigma_m_gpm3:
             p = self._plume
@@ -802,7 +806,7 @@ class ParticleBelief:
         self.kernel_beta = kernel_weights(self._logw, self._ess_min, self._kernel_w)
         weighted_moments(self._theta, self._kernel_w, self._mean, self._cov)
         factor = kernel_factor(self._cov, self._bandwidth)
-        if self.resample_move == "metropolis":
+        if self._metropolis:
             self._resample_move(factor)
         else:
             self._resample_kernel(factor)
