@@ -135,7 +135,8 @@ def main() -> None:
           f"moments alone in numpy ({np_us:.1f} us);  one decision = worst update + summary: {slowest + best:6.1f} us")
     kernel_us, bisection_us = resampling_exponent(n, args.repeats)
     print(f"resampling's tempering exponent (kernel_weights, log-weights of sd 3): {kernel_us:6.1f} us, the plain "
-          f"bisection it reproduces bit for bit {bisection_us:6.1f} us ({bisection_us / kernel_us:.1f}x)")
+          f"40-step bisection by libm's exp that it agrees with to 1e-11 {bisection_us:6.1f} us "
+          f"({bisection_us / kernel_us:.1f}x)")
     # a field mission: the paper's 156 s at 2 Hz, 16 decisions
     n_updates = int(156.07 * 2)
     mission_s = (n_updates * mean_100 + PAPER_DECISIONS * best) * 1e-6
@@ -153,8 +154,9 @@ def main() -> None:
 
 
 def resampling_exponent(n: int, repeats: int) -> tuple[float, float]:
-    """Processor time (us) of ``kernel_weights`` and of the tests' plain bisection, which evaluates every
-    one of its 40 steps, on the same log-weights (a cloud a reading left with an ESS of a few dozen)."""
+    """Processor time (us) of ``kernel_weights`` (Newton's method over vectorised sums) and of the tests' plain
+    bisection, which evaluates every one of its 40 steps by libm's ``exp``, on the same log-weights (a cloud a
+    reading left with an ESS of a few dozen)."""
     logw = np.random.default_rng(5).normal(0.0, 3.0, n)
     out = np.empty(n)
     ess_min = 0.5 * n

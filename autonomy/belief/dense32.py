@@ -47,8 +47,10 @@ def plume_dense32(k32: np.ndarray, geo: np.ndarray, img_d2: np.ndarray, coef: np
     :func:`plume_prepare` in float64 (E can be hundreds: its float32 rounding alone would cost 1e-5 of
     C); the images are ``exp(-E) exp(-kz d_j^2 / a)``. Both branches are evaluated for every particle:
     ``max(1, len(img_d2) - [img_d2[0] == 0])`` float32 exps each (``q`` for a thick plume, the first
-    image for a thin one, then the others). ``k32`` is the float32 copy of the constants table,
-    ``scratch32`` (N_SCRATCH32, N) float32 scratch."""
+    image for a thin one, then the others). ``img_d2`` is the kernel's ``img32_d2``: the images within
+    ``exp(-TAIL_EXPONENT_32)`` of the nearest, which float32 can tell apart (one fewer exp in the scenarios'
+    geometries than the float64 table). ``k32`` is the float32 copy of the constants table, ``scratch32``
+    (N_SCRATCH32, N) float32 scratch."""
     f32 = np.float32
     zero, one = f32(0.0), f32(1.0)
     kz, pimg, pf, gq, asw = k32[C_KZ], k32[C_PIMG], k32[C_PF], k32[C_GQ], k32[C_ASW]

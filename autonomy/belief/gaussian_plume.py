@@ -50,6 +50,8 @@ SWITCH_SIGMA_FRACTION = 0.2
 """Image sum up to ``sigma_z = 0.2 H`` (a thin plume), cosine series above (a thick plume)."""
 TAIL_EXPONENT = 39.0
 """Terms smaller than exp(-39) ~ 1e-17 of the leading one are dropped."""
+TAIL_EXPONENT_32 = 18.0
+"""In float32 (``dense32``), images below exp(-18) ~ 1.5e-8 of the nearest one (half a float32 ulp is 3e-8)."""
 N_SERIES = int(math.floor(math.sqrt(2 * TAIL_EXPONENT) / (math.pi * SWITCH_SIGMA_FRACTION))) + 1
 """Terms k = 1..N_SERIES of the cosine series: beyond, ``q^(k^2) < exp(-TAIL_EXPONENT)`` for a thick plume."""
 FLUSH = 1e-150
@@ -120,20 +122,26 @@ def concentration_reference(x_m: float, y_m: float, theta: np.ndarray, *, flow_s
 # --------------------------------------------------------------------------- numba kernel
 
 
+def thin_images(d2: np.ndarray, water_depth_m: float, tail_exponent: float) -> np.ndarray:
+    """The squared image offsets ``d2`` (ascending) that a thin plume (``sigma_z <= SWITCH_SIGMA_FRACTION *
+    H``) needs to a relative ``exp(-tail_exponent)``: an image with ``d^2 > d_0^2 + 2 tail_exponent
+    sigma_z^2`` is below that fraction of the nearest one."""
+    return d2[d2 <= d2[0] + 2 * tail_exponent * (SWITCH_SIGMA_FRACTION * water_depth_m) ** 2]
+
+
 def geometry_tables(water_depth_m: float, sensor_depth_m: float, source_depth_m: float
                     ) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's tables for this geometry: ``(img_d2, coef)``.
 
-    - ``img_d2``: squared offsets ``(z - image)^2``, ascending, of the images a thin plume needs (2-4).
-      There ``sigma_z <= SWITCH_SIGMA_FRACTION * H``, and an image with ``d^2 > d_0^2 + 2 * TAIL_EXPONENT
-      * sigma_z^2`` is below ``exp(-TAIL_EXPONENT)`` of the nearest one, so those are left out.
+    - ``img_d2``: squared offsets ``(z - image)^2``, ascending, of the images a thin plume needs (2-4) to
+      ``exp(-TAIL_EXPONENT)`` (:func:`thin_images`).
     - ``coef``: ``2 cos(pi k z / H) cos(pi k h / H)`` for k = 1..N_SERIES of the thick-plume series.
     """
     depth, z, h = water_depth_m, sensor_depth_m, source_depth_m
     n = np.arange(-4, 5)
     images = np.concatenate([h + 2 * n * depth, -h + 2 * n * depth])
     d2 = np.sort((z - images) ** 2)
-    img_d2 = d2[d2 <= d2[0] + 2 * TAIL_EXPONENT * (SWITCH_SIGMA_FRACTION * depth) ** 2]
+    img_d2 = thin_images(d2, depth, TAIL_EXPONENT)
     k = np.arange(1, N_SERIES + 1)
     coef = 2.0 * np.cos(np.pi * k * z / depth) * np.cos(np.pi * k * h / depth)
     return img_d2, coef
@@ -190,6 +198,7 @@ class PlumeKernel:
         self.water_depth_m = float(water_depth_m)
         self.cos_d, self.sin_d = math.cos(flow_direction_rad), math.sin(flow_direction_rad)
         self.img_d2, self.coef = geometry_tables(water_depth_m, sensor_depth_m, source_depth_m)
+        self.img32_d2 = thin_images(self.img_d2, water_depth_m, TAIL_EXPONENT_32)  # dense32's images
         self.k = np.empty((N_CONSTANTS, n))
         self.geo = np.empty((N_GEO, n))
         self.pack = np.empty((N_PACK, n))

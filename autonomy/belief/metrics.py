@@ -29,9 +29,8 @@ N_MOMENTS = 8
 def cloud_moments(theta: np.ndarray, w: np.ndarray, llh: np.ndarray, out: np.ndarray) -> None:
     """The weighted mean of ``theta`` (5, N) with weights ``w`` (any positive scale), the weighted
     variances of its rows X_S and Y_S (centred on that mean) and the index of the first largest ``llh``,
-    into ``out`` (rows M_*). Three vectorised passes (the sums, the centred squares, the maximum of
-    ``llh``) and a scan that stops at the maximum. Everything must be finite (``nnan``: LLVM may assume
-    it, which lets the maximum vectorise)."""
+    into ``out`` (rows M_*). Two vectorised passes (the sums, the centred squares), the maximum of ``llh``
+    and a scan that stops at it, eight lanes at a time. Everything must be finite (``nnan``)."""
     xs, ys, q, dy, dz = theta[X_S], theta[Y_S], theta[Q], theta[D_Y], theta[D_Z]
     n = w.shape[0]
     total = s_x = s_y = s_q = s_dy = s_dz = 0.0
@@ -50,12 +49,8 @@ def cloud_moments(theta: np.ndarray, w: np.ndarray, llh: np.ndarray, out: np.nda
         ey = ys[i] - my
         vx += w[i] * ex * ex
         vy += w[i] * ey * ey
-    top = llh[0]
-    for i in range(n):
-        top = max(top, llh[i])
-    first = 0
-    while llh[first] != top and first < n - 1:
-        first += 1
+    top = _largest(llh)
+    first = _first_equal(llh, top)
     out[M_MEAN + X_S] = mx
     out[M_MEAN + Y_S] = my
     out[M_MEAN + Q] = s_q / total
@@ -64,6 +59,39 @@ def cloud_moments(theta: np.ndarray, w: np.ndarray, llh: np.ndarray, out: np.nda
     out[M_VAR_X] = vx / total
     out[M_VAR_Y] = vy / total
     out[M_MAP] = first
+
+
+_LANES = 8
+
+
+@njit(cache=True, error_model="numpy", fastmath={"nnan", "contract"}, inline="always")
+def _largest(v: np.ndarray) -> float:
+    """``max(v)`` by eight independent running maxima (LLVM does not vectorise a floating-point maximum
+    reduction for numba, and one running maximum waits on every comparison: 2.3x slower)."""
+    n = v.shape[0]
+    t0 = t1 = t2 = t3 = t4 = t5 = t6 = t7 = v[0]
+    m = n - n % _LANES
+    for i in range(0, m, _LANES):
+        t0, t1, t2, t3 = max(t0, v[i]), max(t1, v[i + 1]), max(t2, v[i + 2]), max(t3, v[i + 3])
+        t4, t5, t6, t7 = max(t4, v[i + 4]), max(t5, v[i + 5]), max(t6, v[i + 6]), max(t7, v[i + 7])
+    top = max(max(max(t0, t1), max(t2, t3)), max(max(t4, t5), max(t6, t7)))
+    for i in range(m, n):
+        top = max(top, v[i])
+    return top
+
+
+@njit(cache=True, error_model="numpy", fastmath={"nnan", "contract"}, inline="always")
+def _first_equal(v: np.ndarray, value: float) -> int:
+    """The first index ``i`` with ``v[i] == value`` (which must occur): one branch per eight entries."""
+    n = v.shape[0]
+    i = 0
+    while i + _LANES <= n and not ((v[i] == value) | (v[i + 1] == value) | (v[i + 2] == value)
+                                   | (v[i + 3] == value) | (v[i + 4] == value) | (v[i + 5] == value)
+                                   | (v[i + 6] == value) | (v[i + 7] == value)):
+        i += _LANES
+    while v[i] != value:
+        i += 1
+    return i
 
 
 def moments(b: ParticleBelief) -> np.ndarray:

@@ -236,11 +236,12 @@ def gain_bound(z: float, mode: int, par: np.ndarray) -> tuple[float, float]:
 
 @njit(cache=True, error_model="numpy")
 def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: float, sin_d: float, k: np.ndarray,
-                      img_d2: np.ndarray, coef: np.ndarray, geo: np.ndarray, pack: np.ndarray, thin_i: np.ndarray,
-                      thick_i: np.ndarray, k32: np.ndarray, scratch32: np.ndarray, logw: np.ndarray, w: np.ndarray,
-                      llh: np.ndarray, state: np.ndarray) -> int:
+                      img_d2: np.ndarray, img32_d2: np.ndarray, coef: np.ndarray, geo: np.ndarray, pack: np.ndarray,
+                      thin_i: np.ndarray, thick_i: np.ndarray, k32: np.ndarray, scratch32: np.ndarray,
+                      logw: np.ndarray, w: np.ndarray, llh: np.ndarray, state: np.ndarray) -> int:
     """Apply one reading ``z`` taken at ``(x, y)`` and refresh the weight sums; returns how many particles
-    could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s."""
+    could see the reading (were updated). The plume arrays are a :class:`PlumeKernel`'s (``img32_d2`` the
+    images the float32 dense pass needs)."""
     n = logw.shape[0]
     mode = reading_mode(z, par)
     censored = mode == 1
@@ -250,7 +251,7 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
     if not censored and n_keep > DENSE_FRACTION * n:
         # most particles see the reading: the model (in float32) and the weights (float64) densely
         c = pack[K_THICK_C]
-        plume_dense32(k32, geo, img_d2, coef, lin, quad, DELTA_SKIP, scratch32, c)
+        plume_dense32(k32, geo, img32_d2, coef, lin, quad, DELTA_SKIP, scratch32, c)
         _apply_dense(c, z, mode, par, shift, logw, w, llh)
     else:
         n_thin, n_thick = plume_select(k, geo, lin, quad, DELTA_SKIP, thin_i, thick_i)
@@ -286,35 +287,13 @@ def systematic_parents(w: np.ndarray, u: float, parent: np.ndarray) -> None:
         parent[m] = j
 
 
-KERNEL_BISECTION_STEPS = 40
-"""Steps of the bisection for the tempering exponent: ``beta`` to 2^-39 of (0, 1)."""
-_EPS = float(np.finfo(np.float64).eps)
-
-
-@njit(cache=True)
-def root_margin(n: int) -> float:
-    """How close (in ``log ESS``, so relative) to the target the tempered weights of a bisection point must come
-    before :func:`kernel_weights` computes them exactly instead of deciding by the located root: 20 times the
-    worst rounding of ``log ESS`` from sums of ``n`` positive terms in either order (``n eps`` in each sum,
-    ``3 n eps`` in ``2 log s1 - log s2``), at least 1e-13. 6.7e-11 for N = 5000."""
-    return max(60.0 * n * _EPS, 1e-13)
-
-
-@njit(cache=True, error_model="numpy")
-def tempered_sums(logw: np.ndarray, top: float, beta: float, out: np.ndarray) -> tuple[float, float]:
-    """``out = exp(beta (logw - top))`` (libm's ``exp``, summed in order) and its sum and sum of squares."""
-    s1 = 0.0
-    s2 = 0.0
-    for i in range(logw.shape[0]):
-        v = math.exp(beta * (logw[i] - top))
-        out[i] = v
-        s1 += v
-        s2 += v * v
-    return s1, s2
+BETA_TOLERANCE = 1e-12
+""":func:`kernel_weights` stops when Newton's next step in ``beta`` would be smaller than this."""
+_MAX_ITERATIONS = 200  # the bisection safeguard alone halves (0, 1) to below BETA_TOLERANCE in 40
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _tempered_fast(logw: np.ndarray, top: float, beta: float, out: np.ndarray) -> None:
+def _tempered(logw: np.ndarray, top: float, beta: float, out: np.ndarray) -> None:
     """``out = exp(beta (logw - top))`` by :func:`exp_inline` (vectorised; its rounding trick must not be
     compiled with ``reassoc``, hence a loop of its own)."""
     for i in range(logw.shape[0]):
@@ -340,71 +319,40 @@ def _log_ess_and_slope(logw: np.ndarray, top: float, v: np.ndarray) -> tuple[flo
 
 
 @njit(cache=True, error_model="numpy")
-def ess_root(logw: np.ndarray, top: float, ess_min: float, scratch: np.ndarray) -> tuple[float, float]:
-    """The ``beta`` in (0, 1) at which the tempered weights have an effective sample size of ``ess_min``
-    (Newton's method on ``log ESS``, which falls with ``beta``, safeguarded by bisection; the caller knows
-    ``ESS(1) < ess_min <= ESS(0) = N``), and a margin: the bisection points farther than it from the root
-    are on the side of it that the exact sums would put them. A margin of ``inf`` if it did not converge.
-    ``scratch`` (N,) is overwritten."""
-    target = math.log(ess_min)
-    tolerance = root_margin(logw.shape[0])
-    a, b = 0.0, 1.0
-    beta = 0.5
-    for _ in range(100):
-        _tempered_fast(logw, top, beta, scratch)
-        h, g = _log_ess_and_slope(logw, top, scratch)
-        h -= target
-        if h > 0.0:
-            a = beta
-        else:
-            b = beta
-        step = beta - h / g if g < 0.0 else math.nan
-        if not (a < step < b):
-            step = 0.5 * (a + b)
-        moved = abs(step - beta)
-        beta = step
-        if g < 0.0 and moved <= 1e-3 * tolerance / -g:
-            return beta, tolerance / -g + moved
-        if b - a <= 1e-16:
-            break
-    return beta, math.inf
-
-
-@njit(cache=True, error_model="numpy")
 def kernel_weights(logw: np.ndarray, ess_min: float, out: np.ndarray) -> float:
-    """The weights the regularisation kernel's covariance is taken with: ``exp(beta (logw - max))``, with
-    ``beta`` = 1 when those weights have an effective sample size of at least ``ess_min``, else the
-    largest ``beta`` in (0, 1) that gives them that many, to 2^-39 (a bisection of
-    ``KERNEL_BISECTION_STEPS`` steps): when one reading left nearly all the weight on a few particles, their
-    own covariance is ~0, and the kernel is instead as wide as the cloud was with that reading's weight
-    flattened. Returns ``beta``.
+    """The weights the regularisation kernel's covariance is taken with: ``out = exp(beta (logw - max))``,
+    with ``beta`` = 1 when those weights have an effective sample size of at least ``ess_min``, else the
+    ``beta`` in (0, 1) that gives them ``ess_min`` (to ``BETA_TOLERANCE``): when one reading left nearly all
+    the weight on a few particles, their own covariance is ~0, and the kernel is instead as wide as the
+    cloud was with that reading's weight flattened. Returns ``beta``.
 
-    The bisection's answer is that of evaluating the tempered sums exactly (:func:`tempered_sums`) at every
-    step, but most steps are decided by where the root lies (:func:`ess_root`, a few vectorised passes):
-    only a point within the root's margin, where the rounding of the sums could tip the comparison, is
-    evaluated exactly: 2-9 exact passes of 41, 5.7 on average over 70 tempered clouds (the tests check the
-    two against each other)."""
+    ``log ESS`` falls with ``beta`` from ``log N`` at 0; its root is found by Newton's method from
+    ``beta`` = 1, safeguarded by bisection (a step that leaves the bracket is replaced by the bracket's
+    midpoint), each iterate two vectorised passes (the tempered weights, then ``log ESS`` and its slope):
+    4-6 iterates on the clouds the searches resample (the tests compare ``beta`` with a plain bisection
+    that evaluates every one of its 40 steps by libm's ``exp``, and ``out``'s ESS with ``ess_min``). ``out``
+    holds the weights at the returned ``beta``."""
     top = logw.max()
-    s1, s2 = tempered_sums(logw, top, 1.0, out)
-    if s1 * s1 >= ess_min * s2:
-        return 1.0
-    root, margin = ess_root(logw, top, ess_min, out)
+    target = math.log(ess_min)
     lo, hi = 0.0, 1.0
-    for _ in range(KERNEL_BISECTION_STEPS - 1):
-        beta = 0.5 * (lo + hi)
-        if beta < root - margin:
-            ok = True
-        elif beta > root + margin:
-            ok = False
-        else:
-            s1, s2 = tempered_sums(logw, top, beta, out)
-            ok = s1 * s1 >= ess_min * s2
-        if ok:
+    beta = 1.0
+    for _ in range(_MAX_ITERATIONS):
+        _tempered(logw, top, beta, out)
+        h, g = _log_ess_and_slope(logw, top, out)
+        h -= target
+        if h >= 0.0:
+            if beta == 1.0:
+                return 1.0
             lo = beta
         else:
             hi = beta
-    tempered_sums(logw, top, lo, out)
-    return lo
+        step = beta - h / g if g < 0.0 else math.nan
+        if not (lo < step < hi):
+            step = 0.5 * (lo + hi)
+        if abs(step - beta) <= BETA_TOLERANCE:
+            break
+        beta = step
+    return beta
 
 
 @njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz", "contract"})
@@ -435,15 +383,18 @@ def optimal_bandwidth(n: int, n_dim: int) -> float:
     return (4.0 / (n * (n_dim + 2.0))) ** (1.0 / (n_dim + 4.0))
 
 
+@njit(cache=True, error_model="numpy")
 def kernel_factor(cov: np.ndarray, bandwidth: float) -> np.ndarray:
     """A matrix ``A`` with ``A A^T = bandwidth^2 cov``, also for a singular covariance (a component with no
-    spread gets none): the eigen-decomposition of the correlation matrix, negative round-off clipped."""
+    spread gets none): the eigen-decomposition of the correlation matrix (LAPACK's, as numpy's), negative
+    round-off clipped."""
+    n_dim = cov.shape[0]
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     scale = np.where(sd > 0.0, sd, 1.0)
     corr = cov / np.outer(scale, scale)
     values, vectors = np.linalg.eigh(corr)
     root = vectors * np.sqrt(np.maximum(values, 0.0))
-    return np.ascontiguousarray(bandwidth * sd[:, None] * root)
+    return np.ascontiguousarray(bandwidth * sd.reshape(n_dim, 1) * root)
 
 
 @njit(cache=True, error_model="numpy")
@@ -649,8 +600,8 @@ class ParticleBelief:
         self._cloud = (self._theta.view(), self._w.view(), self._llh.view())
         for view in self._cloud:
             view.flags.writeable = False
-        self._update_args = (par, p.cos_d, p.sin_d, p.k, p.img_d2, p.coef, p.geo, p.pack, p.thin_i, p.thick_i,
-                             p.k32, p.scratch32, self._logw, self._w, self._llh, self._state)
+        self._update_args = (par, p.cos_d, p.sin_d, p.k, p.img_d2, p.img32_d2, p.coef, p.geo, p.pack, p.thin_i,
+                             p.thick_i, p.k32, p.scratch32, self._logw, self._w, self._llh, self._state)
         self.upstream_bound_m = math.inf
         """Along-flow coordinate (``x cos u_d + y sin u_d``) of the most upflow strong reading so far: the
         model's plume is 0 upflow of its source, so every source downflow of it is ruled out

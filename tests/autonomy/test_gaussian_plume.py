@@ -199,7 +199,7 @@ def test_dense_float32_kernel_is_the_selected_kernel_to_float32_precision(depth,
             selected = np.zeros(n)
             selected[kernel.thin_i[:n_thin]] = kernel.pack[K_THIN_C, :n_thin]
             selected[kernel.thick_i[:n_thick]] = kernel.pack[K_THICK_C, :n_thick]
-            plume_dense32(kernel.k32, kernel.geo, kernel.img_d2, kernel.coef, lin, quad, threshold, kernel.scratch32,
+            plume_dense32(kernel.k32, kernel.geo, kernel.img32_d2, kernel.coef, lin, quad, threshold, kernel.scratch32,
                           dense)
             assert np.all(dense[selected == 0] == 0)  # the same selection (float32 flushes below ~1e-38 too)
             # float32 (ulp 6e-8): a thin plume's images are exps of exponents X = kz d^2 / a, whose rounding

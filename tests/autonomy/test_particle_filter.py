@@ -369,7 +369,7 @@ def test_kernel_weights_flatten_a_degenerate_cloud_to_the_resampling_threshold()
     beta = kernel_weights(logw, 500.0, out)
     assert 0.0 < beta < 1.0
     ess = out.sum() ** 2 / (out**2).sum()
-    assert 500.0 <= ess < 505.0
+    assert ess == pytest.approx(500.0, rel=1e-9)
     spread = np.zeros(1000)
     spread[:600] = -0.001  # already enough effective particles: the weights as they are
     assert kernel_weights(spread, 500.0, out) == 1.0
@@ -460,38 +460,52 @@ def _hard_log_weights(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     return cases
 
 
-def test_kernel_weights_are_the_plain_bisections_bit_for_bit():
+BETA_AGREEMENT = 1e-11
+"""``kernel_weights``' tempering exponent against the plain bisection's (2^-39 below the root by libm sums):
+measured at most 3.6e-12 apart on the hard log-weights."""
+
+
+def assert_kernel_weights_agree(logw: np.ndarray, ess_min: float, beta: float, out: np.ndarray) -> float:
+    """``beta`` within BETA_AGREEMENT of the plain 40-step bisection's, ``out`` the weights at it, and their
+    ESS ``ess_min`` (to 1e-6: log ESS falls by up to 1e4 per unit of beta on the hard log-weights) unless even
+    beta -> 0 cannot reach it (weights of 0); returns the bisection's."""
     from tests.support.kernel_reference import kernel_weights_bisection
+    ref = np.empty_like(out)
+    beta_ref, _ = kernel_weights_bisection(logw, ess_min, ref)
+    assert abs(beta - beta_ref) <= BETA_AGREEMENT, (ess_min, beta, beta_ref)
+    finite = np.isfinite(logw)
+    np.testing.assert_allclose(out[finite], np.exp(beta * (logw[finite] - logw.max())), rtol=1e-14, atol=1e-250)
+    assert np.all(out[~finite] == 0.0)
+    if beta < 1.0 and finite.sum() > 1.001 * ess_min:
+        assert out.sum() ** 2 / (out**2).sum() == pytest.approx(ess_min, rel=1e-6)
+    return beta_ref
+
+
+def test_kernel_weights_agree_with_the_plain_bisection():
     rng = np.random.default_rng(40)
-    exact_passes = []
+    tempered = 0
     for n in (5000, 1000, 37):
         for logw in _hard_log_weights(rng, n):
             for ess_min in (0.5 * n, 0.1 * n, 0.9 * n):
-                out, ref = np.empty(n), np.empty(n)
+                out = np.empty(n)
                 beta = kernel_weights(logw, ess_min, out)
-                beta_ref, passes = kernel_weights_bisection(logw, ess_min, ref)
-                assert beta == beta_ref, (n, ess_min, beta, beta_ref)
-                np.testing.assert_array_equal(out, ref)
-                if beta < 1.0:
-                    exact_passes.append(passes)
-    assert len(exact_passes) > 100 and min(exact_passes) == 41  # the reference evaluates every step
+                beta_ref = assert_kernel_weights_agree(logw, ess_min, beta, out)
+                assert (beta == 1.0) == (beta_ref == 1.0)
+                tempered += beta < 1.0
+    assert tempered > 100
 
 
 def test_kernel_weights_match_the_bisection_on_the_clouds_a_search_resamples(monkeypatch):
     """Every resampling of beliefs fed a zig-zag through a Gaussian plume (strong and weak readings, the
     tight sigma_m of the field and Table 1's), with the reference run on the same log-weights."""
     from autonomy.belief import particle_filter as pf
-    from tests.support.kernel_reference import kernel_weights_bisection
     from tests.support.transects import zigzag
     seen = []
 
     def both(logw, ess_min, out):
-        ref = np.empty_like(out)
-        beta_ref, _ = kernel_weights_bisection(logw, ess_min, ref)
         beta = kernel_weights(logw, ess_min, out)
+        assert_kernel_weights_agree(logw, ess_min, beta, out)
         seen.append(beta)
-        assert beta == beta_ref
-        np.testing.assert_array_equal(out, ref)
         return beta
 
     monkeypatch.setattr(pf, "kernel_weights", both)

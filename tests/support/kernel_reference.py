@@ -1,6 +1,7 @@
-"""The plain bisection for the regularisation kernel's tempering exponent, every step evaluated exactly:
-the oracle that ``particle_filter.kernel_weights`` must match bit for bit (it was the filter's code
-until that function learnt to skip the steps whose side of the root is not in doubt)."""
+"""The plain bisection for the regularisation kernel's tempering exponent, every one of its 40 steps evaluated
+by libm's ``exp`` and summed in order: the oracle ``particle_filter.kernel_weights`` (Newton's method over
+vectorised sums) is checked against, to ``BETA_AGREEMENT`` (it was the filter's definition until session 17,
+and its bit-for-bit answer until then)."""
 
 from __future__ import annotations
 
