@@ -23,10 +23,10 @@ Weights live as log-weights. One update adds to each log-weight its log-likeliho
 that of a particle predicting ``C = 0``, so particles that cannot see the reading (upstream of the
 agent, or far crosswind) get exactly 0 and are skipped: a cheap upper bound of C rules out every
 particle whose change would be below ``DELTA_SKIP``. The model is float64 for the selected particles
-one by one and, when most particles see the reading, float32 in one dense pass (``plume_dense32``: C
-to a few 1e-7, half the time); gains and log-weights are float64. The linear weights ``exp(logw - shift)``
-are refreshed only where a log-weight changed (or, when most particles see the reading, all at once in a
-vectorised pass, to the same numbers), their sums kept for the normalisation and the effective sample
+one by one and, when more than ``DENSE_FRACTION`` of them see the reading, float32 in one dense pass
+(``plume_dense32``: C to a few 1e-7, half the time); gains and log-weights are float64. The linear weights
+``exp(logw - shift)`` are refreshed only where a log-weight changed (or, after a dense pass, all at once in
+a vectorised pass, to the same numbers), their sums kept for the normalisation and the effective sample
 size, and the cloud is re-based on its largest log-weight only when the weights drift towards overflow
 or underflow ("lazy normalisation"). When the effective sample size falls
 below ``resample_ess_fraction * N`` the cloud is resampled systematically and regularised as in the
@@ -83,8 +83,11 @@ from autonomy.config import LIKELIHOODS, SearchParams
 
 DELTA_SKIP = 1e-12
 """A particle whose log-weight would change by less than this is not updated."""
-DENSE_FRACTION = 0.7
-"""When more than this fraction of the particles see a reading, they are updated densely."""
+DENSE_FRACTION = 0.2
+"""When more than this fraction of the particles see a reading, they are updated densely: the float32 pass
+over all N costs about what the gathered float64 pass costs for a fifth of them (session 17: the Q = 20
+stream of ``benchmarks.belief``, 40 % seen on average, 25.3 -> 20.7 us per update from 0.7 to 0.2; flat
+from 0.35 to 0.1)."""
 _REBASE_HIGH = 1e100  # the linear weights are re-based on the log-weights when their sum leaves this range
 _REBASE_LOW = 1e-100
 _INV_SQRT_2PI = 0.3989422804014327
@@ -318,7 +321,6 @@ def _log_ess_and_slope(logw: np.ndarray, top: float, v: np.ndarray) -> tuple[flo
     return 2.0 * math.log(s1) - math.log(s2), 2.0 * (m1 / s1 - m2 / s2)
 
 
-@njit(cache=True, error_model="numpy")
 def kernel_weights(logw: np.ndarray, ess_min: float, out: np.ndarray) -> float:
     """The weights the regularisation kernel's covariance is taken with: ``out = exp(beta (logw - max))``,
     with ``beta`` = 1 when those weights have an effective sample size of at least ``ess_min``, else the
@@ -331,8 +333,14 @@ def kernel_weights(logw: np.ndarray, ess_min: float, out: np.ndarray) -> float:
     midpoint), each iterate two vectorised passes (the tempered weights, then ``log ESS`` and its slope):
     4-6 iterates on the clouds the searches resample (the tests compare ``beta`` with a plain bisection
     that evaluates every one of its 40 steps by libm's ``exp``, and ``out``'s ESS with ``ess_min``). ``out``
-    holds the weights at the returned ``beta``."""
-    top = logw.max()
+    holds the weights at the returned ``beta``.
+
+    The iteration is Python calling the two kernels, not a kernel calling them: compiled inside a caller, the
+    reassociated sums of :func:`_log_ess_and_slope` can be vectorised in another order than compiled alone,
+    and a caller loaded from numba's cache and one compiled afresh then differ in the last bits (measured:
+    a mission on a fresh cache and its replay on the cached kernels disagreed at the 1e-14 level). Each
+    kernel called from Python is compiled alone, the same code whether fresh or cached."""
+    top = float(logw.max())
     target = math.log(ess_min)
     lo, hi = 0.0, 1.0
     beta = 1.0

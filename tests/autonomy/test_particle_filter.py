@@ -71,7 +71,8 @@ def log_likelihood_of(b: ParticleBelief, c: np.ndarray, z: float) -> np.ndarray:
 def test_update_kernel_matches_numpy_reference(likelihood):
     b = ParticleBelief(NEVER_RESAMPLE, rng=np.random.default_rng(4), likelihood=likelihood, **GEO)
     truth = np.array([120.0, 1.0, 200.0, 0.05, 0.03])
-    path = zigzag(60.0, 125.0)[::12]
+    # two readings far upflow, which only the few sources upflow of them see (sparse updates), then the zig-zag
+    path = np.vstack([[[190.0, 0.0], [175.0, 12.0]], zigzag(60.0, 125.0)[::12]])
     readings = plume_readings(path, truth, 0.1, seed=5)
     readings[-1] = 800.0  # far above the model: re-bases the linear weights
     log_w = np.zeros(b.n_particles)
