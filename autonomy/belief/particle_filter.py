@@ -252,7 +252,7 @@ def likelihood_update(x: float, y: float, z: float, par: np.ndarray, cos_d: floa
     n_keep = plume_prepare(x, y, cos_d, sin_d, k, geo, lin, quad, DELTA_SKIP)
     shift = state[S_SHIFT]
     if not censored and n_keep > DENSE_FRACTION * n:
-        # most particles see the reading: the model (in float32) and the weights (float64) densely
+        # enough particles see the reading: the model (in float32) and the weights (float64) densely
         c = pack[K_THICK_C]
         plume_dense32(k32, geo, img32_d2, coef, lin, quad, DELTA_SKIP, scratch32, c)
         _apply_dense(c, z, mode, par, shift, logw, w, llh)
@@ -331,7 +331,7 @@ def kernel_weights(logw: np.ndarray, ess_min: float, out: np.ndarray) -> float:
     ``log ESS`` falls with ``beta`` from ``log N`` at 0; its root is found by Newton's method from
     ``beta`` = 1, safeguarded by bisection (a step that leaves the bracket is replaced by the bracket's
     midpoint), each iterate two vectorised passes (the tempered weights, then ``log ESS`` and its slope):
-    4-6 iterates on the clouds the searches resample (the tests compare ``beta`` with a plain bisection
+    3-5 iterates on the 23 resamplings of ``benchmarks.belief`` (the tests compare ``beta`` with a plain bisection
     that evaluates every one of its 40 steps by libm's ``exp``, and ``out``'s ESS with ``ess_min``). ``out``
     holds the weights at the returned ``beta``.
 
@@ -355,10 +355,12 @@ def kernel_weights(logw: np.ndarray, ess_min: float, out: np.ndarray) -> float:
         else:
             hi = beta
         step = beta - h / g if g < 0.0 else math.nan
+        if abs(step - beta) <= BETA_TOLERANCE:  # Newton has converged (h == 0 included)
+            break
         if not (lo < step < hi):
             step = 0.5 * (lo + hi)
-        if abs(step - beta) <= BETA_TOLERANCE:
-            break
+            if hi - lo <= BETA_TOLERANCE:  # the bracket has
+                break
         beta = step
     return beta
 
