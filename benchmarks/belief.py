@@ -70,31 +70,39 @@ def converged(n: int) -> ParticleBelief:
     return b
 
 
-def run(make: callable, path: np.ndarray, z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, ParticleBelief]:
+def run(make: callable, path: np.ndarray, z: np.ndarray
+        ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, ParticleBelief]:
     """One pass over the stream: the mean processor time per update (us), the wall-clock time of every
-    update (us) and the particles updated per reading."""
+    update (us), the particles updated per reading and which updates resampled."""
     b = make()
     times = np.empty(len(z))
     seen = np.empty(len(z))
+    resampled = np.zeros(len(z), dtype=bool)
     clock = time.perf_counter
     cpu = time.thread_time()
     for i, ((x, y), zi) in enumerate(zip(path, z, strict=True)):
+        before = b.n_resamples
         t = clock()
         b.update(x, y, zi)
         times[i] = clock() - t
         seen[i] = b.n_seen_last
-    return (time.thread_time() - cpu) / len(z) * 1e6, times * 1e6, seen, b
+        resampled[i] = b.n_resamples > before
+    return (time.thread_time() - cpu) / len(z) * 1e6, times * 1e6, seen, resampled, b
 
 
 def report(name: str, make: callable, path: np.ndarray, z: np.ndarray, repeats: int, ref_us: float) -> float:
     """Print the best of ``repeats`` passes (by mean) and the spread of the means; return the best mean."""
     passes = [run(make, path, z) for _ in range(repeats)]
     means = [p[0] for p in passes]
-    mean, t, seen, b = passes[int(np.argmin(means))]
+    mean, t, seen, resampled, b = passes[int(np.argmin(means))]
     print(f"{name:<13}{len(z):>4} updates: mean {mean:5.1f} us = 1/{ref_us / mean:,.0f} of the reference "
           f"(means {min(means):.1f}-{max(means):.1f}), wall median {np.median(t):5.1f}, "
           f"p90 {np.percentile(t, 90):5.1f}; "
           f"{b.n_resamples:>2} resamples; {seen.mean():4.0f} particles updated per reading")
+    if resampled.any():  # what the resamplings cost where they happen (colder than any microbenchmark of them)
+        print(f"{'':13}the {resampled.sum()} updates that resampled: wall mean {t[resampled].mean():5.0f} us each, "
+              f"{t[resampled].sum() / len(z):4.1f} us per update of the stream; the others' wall mean "
+              f"{t[~resampled].mean():5.1f}")
     return mean
 
 
@@ -126,7 +134,7 @@ def main() -> None:
     mean_worst = report("worst case", lambda: converged(n), near, z_near, args.repeats, ref_us)
     slowest = max(mean_100, mean_20, mean_worst)
 
-    _, _, _, b = run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)
+    _, _, _, _, b = run(lambda: ParticleBelief(params, rng=np.random.default_rng(0), **GEO), path, z100)
     x, y = path[-1]
     summary(b, x, y)
     best = min(thread_us(lambda: summary(b, x, y), 50) for _ in range(args.repeats))
