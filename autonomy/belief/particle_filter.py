@@ -424,22 +424,28 @@ def resample(theta: np.ndarray, llh: np.ndarray, w: np.ndarray, rng: np.random.G
     """Systematic resampling of ``theta`` (d, N) and ``llh`` in place by the weights ``w``; every copy of a
     parent p becomes ``shrink p + (1 - shrink) mean + factor @ e`` (``mean`` (d,), ``factor`` (d, d), ``e``
     d standard normals drawn particle by particle), reflected into ``bounds`` ((2, d): low, high). Draws
-    one uniform, then d N normals into ``theta_new`` (scratch, as are ``parent`` and ``llh_new``)."""
+    one uniform, then d N normals into ``theta_new`` (scratch, as are ``parent`` and ``llh_new``): normal k
+    of particle m goes to ``theta_new[k, m]``, so that each coordinate's jitter is a loop over contiguous rows
+    (vectorised; every element summed in the same order as particle by particle)."""
     n = w.shape[0]
     n_dim = theta.shape[0]
     _pick_parents(w, rng.random(), parent, llh, llh_new)
-    normals = theta_new.ravel()
-    for j in range(n * n_dim):
-        normals[j] = rng.standard_normal()
+    for m in range(n):
+        for k in range(n_dim):
+            theta_new[k, m] = rng.standard_normal()
     row_new = llh_new  # free again: llh is done
     for d in range(n_dim):
         row = theta[d]
         lo, hi = bounds[0, d], bounds[1, d]
+        centre = (1.0 - shrink) * mean[d]
         for m in range(n):
-            s = 0.0
-            for k in range(n_dim):
-                s += factor[d, k] * normals[m * n_dim + k]
-            v = shrink * row[parent[m]] + (1.0 - shrink) * mean[d] + s
+            row_new[m] = 0.0
+        for k in range(n_dim):
+            f, e = factor[d, k], theta_new[k]
+            for m in range(n):
+                row_new[m] += f * e[m]
+        for m in range(n):
+            v = shrink * row[parent[m]] + centre + row_new[m]
             v = 2.0 * lo - v if v < lo else (2.0 * hi - v if v > hi else v)
             row_new[m] = lo if v < lo else (hi if v > hi else v)
         row[:] = row_new
