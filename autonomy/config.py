@@ -128,6 +128,13 @@ class StrategyParams:
                                      "300 s: chosen on campaign seed 1 from 120 s, 300 s and inf; "
                                      "docs/calibration.md, session 13)", "s", gt=0)
     )
+    crossflow_cycle_m: float = field(
+        default=2.0, metadata=spec("Hybrid: a crossflow goal within this distance of the one two decisions back, "
+                                   "both legs flown to arrival (no detection between), is a 2-cycle of v_x (two legs "
+                                   "that cancel near a diffuse estimate): the plume counts as lost, as after "
+                                   "plume_lost_s (0: never; 2 m: theta_2's default; docs/calibration.md, session 18)",
+                                   "m", min=0)
+    )
     source_step_sigmas: float = field(
         default=3.0, metadata=spec("source-directed step l_e in estimated plume widths sigma_y", "", gt=0)
     )

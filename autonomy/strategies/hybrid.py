@@ -13,9 +13,10 @@ Recovery and Source Declaration.
         │   └── → Deliberative          belief-derived parameters, then the behaviour
         └── Moving
 
-Plume Not Found? holds again once ``plume_lost_s`` has passed without a detection (ours, not the paper's:
-the way out of a crossflow search that never re-acquires the plume), and the zig-zag runs from where the
-agent is, the belief and the memory kept.
+Plume Not Found? holds again once ``plume_lost_s`` has passed without a detection, or as soon as the
+crossflow vector repeats itself (a goal within ``crossflow_cycle_m`` of the one two decisions back, both legs
+flown to arrival): ours, not the paper's, the way out of a crossflow search that never re-acquires the plume.
+The zig-zag then runs from where the agent is, the belief and the memory kept.
 
 A change of contact makes Trigger Conditions fire on the reading that shows it (a detection after
 no contact, or the reading that finds the newest detection ``contact_hold_s`` old); the deliberative
@@ -34,7 +35,7 @@ from autonomy.strategies.branches import declaration_branch, plume_search_branch
 from autonomy.strategies.leaves.decide import Decide, DeriveParameters, next_crossflow_sign, uncertainty_ratio
 from autonomy.strategies.leaves.perceive import EvaluatingOdourState, OdourDetected
 from autonomy.strategies.moves import Point
-from autonomy.strategies.records import Behaviour
+from autonomy.strategies.records import Behaviour, Trigger
 from autonomy.strategies.state import Move
 
 
@@ -68,12 +69,17 @@ class CrossflowVector(Decide):
     leaves the band as well, the leg is shortened to end on the band's edge."""
 
     behaviour = Behaviour.CROSSFLOW
-    WRITES = (*Decide.WRITES, "state/crossflow_sign")
+    WRITES = (*Decide.WRITES, "state/crossflow_sign", "state/plume_found")
     READS = (*Decide.READS, "state/crossflow_sign", "state/u1_m")
 
-    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
+    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str,
+                 leave_cycles: bool = False) -> None:
+        """``leave_cycles``: a leg that closes a 2-cycle (:meth:`closes_cycle`) un-finds the plume, so that the
+        tree's Initial Plume Search runs again after it (the Hybrid's tree; Weighted and the policies keep
+        the plain vector)."""
         super().__init__("Crossflow Vector v_x", search, params, namespace=namespace)
         _, self.band_m = moves.box_extent(search.prior_x_m, search.prior_y_m, search.flow_direction_rad)
+        self.leave_cycles = leave_cycles
 
     def decide(self) -> Move:
         p, here = self.parameters, self.helm.position_m()
@@ -87,8 +93,24 @@ class CrossflowVector(Decide):
             length = moves.clamp_step(self._length_to_band_m(here, angle), self.params)
             goal = moves.leg(here, angle, length)
         self.bb.set("state/crossflow_sign", sign)
+        cycle = self.leave_cycles and self.closes_cycle(goal)
+        if cycle:
+            self.bb.set("state/plume_found", False)
         return Move((goal,), {"length_m": length, "angle_rad": angle, "sign": sign,
-                              "far_edge_distance_m": p.far_edge_distance_m})
+                              "far_edge_distance_m": p.far_edge_distance_m, "closes_cycle": cycle})
+
+    def closes_cycle(self, goal: Point) -> bool:
+        """Whether ``goal`` repeats the goal two decisions back (within ``crossflow_cycle_m``), the last two
+        decisions both crossflow legs flown to arrival: v_x near a diffuse estimate whose legs cancel (issue 15,
+        S2 and mondego: 20 legs and more between the same two points, no reading there new), broken before only
+        by ``plume_lost_s``."""
+        radius, record = self.params.crossflow_cycle_m, self.record
+        if radius <= 0 or len(record) < 2:
+            return False
+        last, before = record[len(record) - 1], record[len(record) - 2]
+        return (last.behaviour == before.behaviour == Behaviour.CROSSFLOW
+                and last.trigger == before.trigger == Trigger.ARRIVAL
+                and moves.distance_m(goal, before.goal_m) < radius)
 
     def choose_sign(self, here: Point) -> int:
         """The side of this leg: the other side of the last one (the first: the farther boundary)."""
@@ -119,7 +141,7 @@ def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py
     switch = composites.Selector("Detection Switch", memory=False, children=[
         composites.Sequence("Source-Directed", memory=False, children=[
             OdourDetected(namespace=namespace), SourceDirectedVector(search, params, namespace=namespace)]),
-        CrossflowVector(search, params, namespace=namespace),
+        CrossflowVector(search, params, namespace=namespace, leave_cycles=True),
     ])
     return tree(search, params, switch, namespace=namespace)
 

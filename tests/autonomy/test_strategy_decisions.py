@@ -145,3 +145,73 @@ def test_fast_cognitive_starts_exploring_and_blends_towards_the_source_as_uncert
     vx = (10.0 * math.cos(alpha_e + GAMMA), 10.0 * math.sin(alpha_e + GAMMA))
     want = (90.0 + 0.9 * ve[0] + 0.1 * vx[0], 0.9 * ve[1] + 0.1 * vx[1])
     assert later.goal_m == pytest.approx(want)
+
+
+def fly_crossflow_legs(node, board, parameters, start, n, trigger=Trigger.ARRIVAL):
+    """``n`` crossflow decisions on fixed ``parameters``, the agent arriving at each goal before the next."""
+    agent = KinematicAgent(*start)
+    kw = ports(agent)
+    node.setup(**kw)
+    found = []
+    for _ in range(n):
+        board.set("state/parameters", parameters)
+        board.set("state/contact", False)
+        board.set("state/due", Due(trigger, kw["cpu_clock"]()))
+        node.tick_once()
+        assert node.status == Status.SUCCESS
+        found.append(board.get("state/plume_found"))
+        agent.x, agent.y = kw["record"][-1].goal_m
+    return kw["record"], found
+
+
+# Issue 15's S2 tail (seed 1, S2 run 55, docs/calibration.md session 18): 3 m from a diffuse estimate, legs of
+# 4.7 m at gamma_t = 40 degrees cancel, and the boat flew 22 legs between the same two points.
+DIFFUSE = BeliefParameters(estimate_m=(115.3, 11.4), uncertainty_m=20.0, source_std_m=(10.0, 8.0), plume_width_m=0.8,
+                           far_edge_m=(114.0, 12.5), far_edge_distance_m=4.7)
+
+
+def test_a_crossflow_leg_that_repeats_the_one_two_decisions_back_loses_the_plume():
+    board = mission_board()
+    board.set("state/plume_found", True)
+    board.set("state/u1_m", 40.0)
+    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=NAMESPACE, leave_cycles=True)
+    record, found = fly_crossflow_legs(node, board, DIFFUSE, (114.0, 8.9), 3)
+    assert found == [True, True, False]  # the third leg closes the cycle: the Initial Plume Search runs next
+    assert math.dist(record[2].goal_m, record[0].goal_m) < PARAMS.crossflow_cycle_m
+    assert [d.detail["closes_cycle"] for d in record] == [False, False, True]
+    assert record[2].behaviour is Behaviour.CROSSFLOW  # the leg is still flown: the tree takes over after it
+
+
+@pytest.mark.parametrize("leave_cycles, radius, trigger", [(False, 2.0, Trigger.ARRIVAL), (True, 0.0, Trigger.ARRIVAL),
+                                                           (True, 2.0, Trigger.DETECTION)])
+def test_the_cycle_rule_applies_only_to_the_hybrid_to_legs_flown_to_arrival_and_can_be_switched_off(
+        leave_cycles, radius, trigger):
+    """Weighted and the policies keep the plain vector (``leave_cycles`` False); ``crossflow_cycle_m`` = 0 turns
+    the rule off; a leg ended by a change of contact is not a repetition."""
+    board = mission_board()
+    board.set("state/plume_found", True)
+    board.set("state/u1_m", 40.0)
+    node = hybrid.CrossflowVector(SEARCH, StrategyParams(crossflow_cycle_m=radius), namespace=NAMESPACE,
+                                  leave_cycles=leave_cycles)
+    record, found = fly_crossflow_legs(node, board, DIFFUSE, (114.0, 8.9), 5, trigger)
+    assert found == [True] * 5
+    assert math.dist(record[2].goal_m, record[0].goal_m) < 2.0  # the same legs as above
+
+
+def test_crossflow_legs_that_progress_do_not_close_a_cycle():
+    """A converging belief narrows gamma_t (here 20 degrees): the legs zig-zag towards the estimate, 60 m upflow.
+    (At gamma = 80 degrees, U_t = U_1, two 10 m legs advance 1.8 m: those do close a cycle.)"""
+    board = mission_board()
+    board.set("state/plume_found", True)
+    board.set("state/u1_m", 40.0)
+    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=NAMESPACE, leave_cycles=True)
+    far = crafted(estimate=(150.0, 0.0), u=10.0, far_d=10.0)
+    record, found = fly_crossflow_legs(node, board, far, (90.0, 0.0), 6)
+    assert found == [True] * 6
+    assert record[-1].goal_m[0] > record[0].goal_m[0] + 40.0
+
+
+def test_the_hybrids_tree_leaves_crossflow_cycles():
+    switch = hybrid.build(SEARCH, PARAMS, namespace=NAMESPACE).children[1].children[2].children[1].children[1]
+    crossflow = [n for n in switch.iterate() if isinstance(n, hybrid.CrossflowVector)]
+    assert len(crossflow) == 1 and crossflow[0].leave_cycles
