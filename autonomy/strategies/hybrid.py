@@ -75,8 +75,8 @@ class CrossflowVector(Decide):
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str,
                  leave_cycles: bool = False) -> None:
         """``leave_cycles``: a leg that closes a 2-cycle (:meth:`closes_cycle`) un-finds the plume, so that the
-        tree's Initial Plume Search runs again after it (the Hybrid's tree; Weighted and the policies keep
-        the plain vector)."""
+        tree's Initial Plume Search runs again after it (the Hybrid's tree and the policies' built on it;
+        Weighted keeps the plain vector)."""
         super().__init__("Crossflow Vector v_x", search, params, namespace=namespace)
         _, self.band_m = moves.box_extent(search.prior_x_m, search.prior_y_m, search.flow_direction_rad)
         self.leave_cycles = leave_cycles

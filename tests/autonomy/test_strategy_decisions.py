@@ -184,10 +184,10 @@ def test_a_crossflow_leg_that_repeats_the_one_two_decisions_back_loses_the_plume
 
 @pytest.mark.parametrize("leave_cycles, radius, trigger", [(False, 2.0, Trigger.ARRIVAL), (True, 0.0, Trigger.ARRIVAL),
                                                            (True, 2.0, Trigger.DETECTION)])
-def test_the_cycle_rule_applies_only_to_the_hybrid_to_legs_flown_to_arrival_and_can_be_switched_off(
+def test_the_cycle_rule_applies_to_legs_flown_to_arrival_where_it_is_on_and_can_be_switched_off(
         leave_cycles, radius, trigger):
-    """Weighted and the policies keep the plain vector (``leave_cycles`` False); ``crossflow_cycle_m`` = 0 turns
-    the rule off; a leg ended by a change of contact is not a repetition."""
+    """Weighted keeps the plain vector (``leave_cycles`` False); ``crossflow_cycle_m`` = 0 turns the rule off; a
+    leg ended by a change of contact is not a repetition."""
     board = mission_board()
     board.set("state/plume_found", True)
     board.set("state/u1_m", 40.0)
