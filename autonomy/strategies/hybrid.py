@@ -71,15 +71,14 @@ class CrossflowVector(Decide):
     behaviour = Behaviour.CROSSFLOW
     WRITES = (*Decide.WRITES, "state/crossflow_sign", "state/plume_found")
     READS = (*Decide.READS, "state/crossflow_sign", "state/u1_m")
+    LEAVES_CYCLES = True
+    """A leg that closes a 2-cycle (:meth:`closes_cycle`) un-finds the plume, so that the tree's Initial Plume
+    Search runs again after it (the Hybrid's tree and the policies' built on it; Weighted, whose legs are
+    blends, keeps the plain vector)."""
 
-    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str,
-                 leave_cycles: bool = False) -> None:
-        """``leave_cycles``: a leg that closes a 2-cycle (:meth:`closes_cycle`) un-finds the plume, so that the
-        tree's Initial Plume Search runs again after it (the Hybrid's tree and the policies' built on it;
-        Weighted keeps the plain vector)."""
+    def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
         super().__init__("Crossflow Vector v_x", search, params, namespace=namespace)
         _, self.band_m = moves.box_extent(search.prior_x_m, search.prior_y_m, search.flow_direction_rad)
-        self.leave_cycles = leave_cycles
 
     def decide(self) -> Move:
         p, here = self.parameters, self.helm.position_m()
@@ -93,7 +92,7 @@ class CrossflowVector(Decide):
             length = moves.clamp_step(self._length_to_band_m(here, angle), self.params)
             goal = moves.leg(here, angle, length)
         self.bb.set("state/crossflow_sign", sign)
-        cycle = self.leave_cycles and self.closes_cycle(goal)
+        cycle = self.LEAVES_CYCLES and self.closes_cycle(goal)
         if cycle:
             self.bb.set("state/plume_found", False)
         return Move((goal,), {"length_m": length, "angle_rad": angle, "sign": sign,
@@ -141,7 +140,7 @@ def build(search: SearchParams, params: StrategyParams, *, namespace: str) -> py
     switch = composites.Selector("Detection Switch", memory=False, children=[
         composites.Sequence("Source-Directed", memory=False, children=[
             OdourDetected(namespace=namespace), SourceDirectedVector(search, params, namespace=namespace)]),
-        CrossflowVector(search, params, namespace=namespace, leave_cycles=True),
+        CrossflowVector(search, params, namespace=namespace),
     ])
     return tree(search, params, switch, namespace=namespace)
 

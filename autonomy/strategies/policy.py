@@ -90,7 +90,7 @@ def build(search: SearchParams, params: StrategyParams, *, namespace: str, polic
 
     behaviours = composites.Selector("Chosen Behaviour", memory=False, children=[
         chosen(Choice.SOURCE_DIRECTED, hybrid.SourceDirectedVector(search, params, namespace=namespace)),
-        chosen(Choice.CROSSFLOW, hybrid.CrossflowVector(search, params, namespace=namespace, leave_cycles=True)),
+        chosen(Choice.CROSSFLOW, hybrid.CrossflowVector(search, params, namespace=namespace)),
         chosen(Choice.RECOVERY, ReturnToContact(search, params, namespace=namespace)),
         chosen(Choice.DECLARE, DeclareSource(namespace=namespace)),
         composites.Sequence("Leg", memory=False, children=[
@@ -99,6 +99,6 @@ def build(search: SearchParams, params: StrategyParams, *, namespace: str, polic
     switch = composites.Selector("Policy Switch", memory=False, children=[
         composites.Sequence("Policy Decision", memory=False, children=[
             AskPolicy(policy, search, namespace=namespace), behaviours]),
-        hybrid.CrossflowVector(search, params, namespace=namespace, leave_cycles=True),
+        hybrid.CrossflowVector(search, params, namespace=namespace),
     ])
     return hybrid.tree(search, params, switch, namespace=namespace, name=name, reactive_name=f"{name} OSL")

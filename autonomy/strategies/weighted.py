@@ -154,6 +154,7 @@ class WeightedVector(CrossflowVector):
     blended with the source-directed vector by the contact probability P."""
 
     READS = (*CrossflowVector.READS, "weighted/p_contact", "weighted/map")
+    LEAVES_CYCLES = False  # its goals are blends of v_e and v_x: the rule was measured on the Hybrid's only
 
     def __init__(self, search: SearchParams, params: StrategyParams, *, namespace: str) -> None:
         super().__init__(search, params, namespace=namespace)

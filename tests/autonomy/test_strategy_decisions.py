@@ -9,7 +9,7 @@ import pytest
 from py_trees.common import Status
 
 from autonomy.config import SearchParams, StrategyParams
-from autonomy.strategies import fast_cognitive, hybrid
+from autonomy.strategies import fast_cognitive, hybrid, weighted
 from autonomy.strategies.leaves.perceive import OdourDetected
 from autonomy.strategies.records import Behaviour, Trigger
 from autonomy.strategies.state import NAMESPACE, BeliefParameters, Due
@@ -174,7 +174,7 @@ def test_a_crossflow_leg_that_repeats_the_one_two_decisions_back_loses_the_plume
     board = mission_board()
     board.set("state/plume_found", True)
     board.set("state/u1_m", 40.0)
-    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=NAMESPACE, leave_cycles=True)
+    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=NAMESPACE)
     record, found = fly_crossflow_legs(node, board, DIFFUSE, (114.0, 8.9), 3)
     assert found == [True, True, False]  # the third leg closes the cycle: the Initial Plume Search runs next
     assert math.dist(record[2].goal_m, record[0].goal_m) < PARAMS.crossflow_cycle_m
@@ -186,13 +186,14 @@ def test_a_crossflow_leg_that_repeats_the_one_two_decisions_back_loses_the_plume
                                                            (True, 2.0, Trigger.DETECTION)])
 def test_the_cycle_rule_applies_to_legs_flown_to_arrival_where_it_is_on_and_can_be_switched_off(
         leave_cycles, radius, trigger):
-    """Weighted keeps the plain vector (``leave_cycles`` False); ``crossflow_cycle_m`` = 0 turns the rule off; a
+    """Weighted keeps the plain vector (``LEAVES_CYCLES`` False); ``crossflow_cycle_m`` = 0 turns the rule off; a
     leg ended by a change of contact is not a repetition."""
     board = mission_board()
     board.set("state/plume_found", True)
     board.set("state/u1_m", 40.0)
-    node = hybrid.CrossflowVector(SEARCH, StrategyParams(crossflow_cycle_m=radius), namespace=NAMESPACE,
-                                  leave_cycles=leave_cycles)
+    plain = type("PlainCrossflow", (hybrid.CrossflowVector,), {"LEAVES_CYCLES": False})
+    node = (hybrid.CrossflowVector if leave_cycles else plain)(SEARCH, StrategyParams(crossflow_cycle_m=radius),
+                                                               namespace=NAMESPACE)
     record, found = fly_crossflow_legs(node, board, DIFFUSE, (114.0, 8.9), 5, trigger)
     assert found == [True] * 5
     assert math.dist(record[2].goal_m, record[0].goal_m) < 2.0  # the same legs as above
@@ -204,7 +205,7 @@ def test_crossflow_legs_that_progress_do_not_close_a_cycle():
     board = mission_board()
     board.set("state/plume_found", True)
     board.set("state/u1_m", 40.0)
-    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=NAMESPACE, leave_cycles=True)
+    node = hybrid.CrossflowVector(SEARCH, PARAMS, namespace=NAMESPACE)
     far = crafted(estimate=(150.0, 0.0), u=10.0, far_d=10.0)
     record, found = fly_crossflow_legs(node, board, far, (90.0, 0.0), 6)
     assert found == [True] * 6
@@ -214,4 +215,5 @@ def test_crossflow_legs_that_progress_do_not_close_a_cycle():
 def test_the_hybrids_tree_leaves_crossflow_cycles():
     switch = hybrid.build(SEARCH, PARAMS, namespace=NAMESPACE).children[1].children[2].children[1].children[1]
     crossflow = [n for n in switch.iterate() if isinstance(n, hybrid.CrossflowVector)]
-    assert len(crossflow) == 1 and crossflow[0].leave_cycles
+    assert len(crossflow) == 1 and crossflow[0].LEAVES_CYCLES
+    assert not weighted.WeightedVector.LEAVES_CYCLES
