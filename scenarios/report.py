@@ -5,6 +5,11 @@ success rates, and total search time, travelled distance and distance ratio as m
 over episodes. The distance ratio (travelled distance / straight-line distance from the
 first detection to the source) exists only for episodes with a detection; the others are left
 out of that column and counted.
+
+Run *i* of every strategy meets the same world (``EpisodeSeed``), so two strategies are also compared
+run by run (:func:`paired_comparison`): the runs only one of them succeeded in, with an exact sign test
+on those, and the mean difference in travelled distance with its standard error. That is what says
+whether "B succeeds more often than A" or "B travels 20 % less" is a difference or a draw.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import binomtest
 
 from autonomy.measures import MEASURES, TABLE2
 from scenarios.records import RECORDS_FILE, Record, load_records
@@ -116,6 +122,67 @@ def outcome_split(records: Sequence[Record]) -> dict[tuple[str, str], dict[str, 
     return out
 
 
+@dataclass(frozen=True)
+class Paired:
+    """Two strategies over the runs both flew (the same worlds): A's and B's successes among them, the
+    runs only one succeeded in, the exact two-sided sign test on those (p = 1 when there are none), and B's
+    travelled distance minus A's, per run, as mean and standard error, and as a fraction of A's mean."""
+    runs: int
+    a_successes: int
+    b_successes: int
+    only_a: int
+    only_b: int
+    sign_test_p: float
+    distance_diff: Stat
+    a_distance_mean: float
+
+    def distance_diff_text(self) -> str:
+        d = self.distance_diff
+        se = d.std / math.sqrt(d.n) if d.n > 1 else math.nan
+        pct = 100.0 * d.mean / self.a_distance_mean
+        return f"{d.mean:+.1f} ± {se:.1f} ({pct:+.1f} ± {100.0 * se / self.a_distance_mean:.1f} %)"
+
+
+def _paired_key(record: Record) -> tuple:
+    seed = record.get("seed") or {}
+    return record["scenario_id"], seed.get("campaign_seed"), record["run_index"]
+
+
+def paired(a_records: Sequence[Record], b_records: Sequence[Record]) -> Paired | None:
+    """:class:`Paired` of strategy A's and B's records over the (scenario, campaign seed, run) both have; None
+    if they share none."""
+    a_by = {_paired_key(r): r for r in a_records}
+    pairs = [(a_by[k], r) for r in b_records if (k := _paired_key(r)) in a_by]
+    if not pairs:
+        return None
+    only_a = sum(bool(a["success"]) and not b["success"] for a, b in pairs)
+    only_b = sum(bool(b["success"]) and not a["success"] for a, b in pairs)
+    p = binomtest(only_b, only_a + only_b, 0.5).pvalue if only_a + only_b else 1.0
+    return Paired(runs=len(pairs), a_successes=sum(bool(a["success"]) for a, _ in pairs),
+                  b_successes=sum(bool(b["success"]) for _, b in pairs), only_a=only_a, only_b=only_b,
+                  sign_test_p=float(p),
+                  distance_diff=stat([b["travelled_distance_m"] - a["travelled_distance_m"] for a, b in pairs]),
+                  a_distance_mean=float(np.mean([a["travelled_distance_m"] for a, _ in pairs])))
+
+
+def paired_comparison(records: Sequence[Record]) -> dict[tuple[str, str, str], Paired]:
+    """Per pair of strategies (A before B in name order) and per scenario, then over all scenarios
+    (``"all"``): :func:`paired`."""
+    by_strategy = _group(records, "strategy")
+    names = [name for (name,) in by_strategy]
+    out: dict[tuple[str, str, str], Paired] = {}
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            ra, rb = by_strategy[(a,)], by_strategy[(b,)]
+            scenarios = sorted({r["scenario_id"] for r in ra} & {r["scenario_id"] for r in rb})
+            for scenario in [*scenarios, "all"]:
+                result = paired([r for r in ra if scenario in ("all", r["scenario_id"])],
+                                [r for r in rb if scenario in ("all", r["scenario_id"])])
+                if result is not None:
+                    out[(a, b, scenario)] = result
+    return out
+
+
 def _markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
@@ -140,6 +207,18 @@ def render_markdown(records: Sequence[Record], images: Sequence[str] = ()) -> st
     split = outcome_split(records)
     parts.append(_markdown_table(["Scenario", "Strategy", *[label for _, label in OUTCOMES]],
                                  [[sc, st, *row.values()] for (sc, st), row in split.items()]))
+    comparison = paired_comparison(records)
+    if comparison:
+        parts += ["", "## Paired by run", "",
+                  "Each pair of strategies over the runs both flew (run *i* meets the same world): the runs only "
+                  "one of them succeeded in, the exact sign test on those (two-sided), and B's travelled distance "
+                  "minus A's, mean ± standard error over the runs (m, and % of A's mean).", ""]
+        parts.append(_markdown_table(
+            ["A", "B", "Scenario", "Runs", "A succeeded", "B succeeded", "Only A", "Only B", "Sign test p",
+             "Distance B − A (m, %)"],
+            [[STRATEGY_LETTERS.get(a, a), STRATEGY_LETTERS.get(b, b), sc, c.runs, c.a_successes, c.b_successes,
+              c.only_a, c.only_b, f"{c.sign_test_p:.3g}", c.distance_diff_text()]
+             for (a, b, sc), c in comparison.items()]))
     parts.append("")
     for image in images:
         parts += [f"![{Path(image).stem}]({Path(image).name})", ""]
