@@ -106,7 +106,7 @@ class CrossflowVector(Decide):
         radius, record = self.params.crossflow_cycle_m, self.record
         if radius <= 0 or len(record) < 2:
             return False
-        last, before = record[len(record) - 1], record[len(record) - 2]
+        last, before = record[-1], record[-2]
         return (last.behaviour == before.behaviour == Behaviour.CROSSFLOW
                 and last.trigger == before.trigger == Trigger.ARRIVAL
                 and moves.distance_m(goal, before.goal_m) < radius)
